@@ -5,7 +5,7 @@
 //! Each problem's folder gets `batch.json` (its summary row, with a hash of the problem text)
 //! written last and atomically: its presence means the problem finished, which `--resume` uses.
 
-use ascent::optimizer::{self, shooting::Shooting, sqp};
+use ascent::optimizer::{self, sqp};
 use ascent::output::{write_atomic, write_json};
 use ascent::{problem, run};
 use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -397,22 +397,30 @@ fn finite(x: f64) -> Option<f64> {
     x.is_finite().then_some(x)
 }
 
-/// The vehicle's payload mass in a problem value tree.
-fn payload(value: &toml::Value) -> Option<f64> {
-    match value.get("vehicle")?.get("payload_mass_kg")? {
-        toml::Value::Float(f) => Some(*f),
-        toml::Value::Integer(i) => Some(*i as f64),
-        _ => None,
+/// The vehicle's payload mass: the optimum's when the payload is designed, else the file's (none
+/// when the file does not give one).
+fn payload(p: &problem::Problem, optimum: Option<&[f64]>) -> Option<f64> {
+    let designed = p.formulation.as_ref().and_then(|f| {
+        f.design
+            .variables
+            .iter()
+            .position(|v| v.target == ascent::design::Target::PayloadMass)
+    });
+    if let (Some(i), Some(x)) = (designed, optimum) {
+        return x.get(i).copied();
     }
+    let value: toml::Value = toml::from_str(&p.source).ok()?;
+    problem::keypath::KeyPath::parse("vehicle.payload_mass_kg")?
+        .lookup(&value)
+        .and_then(problem::keypath::number)
 }
 
-/// Start the optimization from an earlier run's optimum: the old design written into the problem
-/// at the variables' paths (and `initial` dropped so the written values are the starting guess).
-/// Returns the re-parsed problem and the design applied, or why it was not.
+/// Start the optimization from an earlier run's optimum (its `optimization.design`), when it has
+/// the same design variables. Returns the starting design and the design by name, or why not.
 fn warm_start(
     p: &problem::Problem,
     dir: &Path,
-) -> Result<(problem::Problem, BTreeMap<String, f64>), String> {
+) -> Result<(Vec<f64>, BTreeMap<String, f64>), String> {
     let path = dir.join("summary.json");
     let text = std::fs::read_to_string(&path).map_err(|_| "no earlier summary.json".to_string())?;
     let json: serde_json::Value =
@@ -422,8 +430,8 @@ fn warm_start(
         .and_then(|o| o.get("design"))
         .and_then(|d| d.as_object())
         .ok_or("the earlier summary has no optimization.design")?;
-    let shooting = Shooting::new(p).map_err(|e| e.to_string())?;
-    let names: Vec<&str> = shooting.variables.iter().map(|v| v.name.as_str()).collect();
+    let f = p.formulation.as_ref().ok_or("the problem has no [optimize] section")?;
+    let names: Vec<&str> = f.design.variables.iter().map(|v| v.name.as_str()).collect();
     if names.len() != design.len() || names.iter().any(|n| !design.contains_key(*n)) {
         return Err("the design variables differ".into());
     }
@@ -432,28 +440,12 @@ fn warm_start(
         .map(|n| {
             design[*n]
                 .as_f64()
+                .filter(|v| v.is_finite())
                 .ok_or(format!("design value {n} is not a number"))
         })
         .collect::<Result<_, _>>()?;
-    let mut value = shooting.problem_value(&x);
-    if let Some(vars) = value
-        .get_mut("optimize")
-        .and_then(|o| o.get_mut("variables"))
-        .and_then(|v| v.as_array_mut())
-    {
-        for v in vars {
-            if let Some(t) = v.as_table_mut() {
-                t.remove("initial");
-            }
-        }
-    }
-    let text = toml::to_string(&value).map_err(|e| e.to_string())?;
-    let problem = problem::parse(&text, &p.file).map_err(|e| e.to_string())?;
-    let applied = names
-        .iter()
-        .map(|n| (n.to_string(), design[*n].as_f64().unwrap()))
-        .collect();
-    Ok((problem, applied))
+    let applied = names.iter().map(|n| n.to_string()).zip(x.iter().copied()).collect();
+    Ok((x, applied))
 }
 
 /// Run one problem into `out/<folder>/` and return its row (or the row of an earlier finished run
@@ -461,7 +453,7 @@ fn warm_start(
 fn run_one(item: &Item, opts: &BatchOptions, progress: &Progress) -> (Row, bool) {
     let dir = opts.out.join(&item.folder);
     let mode = match &item.parsed {
-        Ok(p) if p.config.optimize.is_some() => "optimize",
+        Ok(p) if p.formulation.is_some() => "optimize",
         _ => "simulate",
     };
     let mut row = Row {
@@ -500,11 +492,11 @@ fn run_one(item: &Item, opts: &BatchOptions, progress: &Progress) -> (Row, bool)
     let mut warm = None;
     if let (Some(wdir), "optimize") = (&opts.warm_start, mode) {
         match warm_start(parsed, &wdir.join(&item.folder)) {
-            Ok((p, design)) => {
+            Ok((x, design)) => {
                 hashed.push_str("\0warm-start\0");
                 hashed.push_str(&serde_json::to_string(&design).unwrap_or_default());
                 row.warm_start = "applied".into();
-                warm = Some(p);
+                warm = Some(x);
             }
             Err(why) => row.warm_start = format!("skipped: {why}"),
         }
@@ -537,7 +529,7 @@ fn run_one(item: &Item, opts: &BatchOptions, progress: &Progress) -> (Row, bool)
             }
         }
     }
-    let problem = warm.as_ref().unwrap_or(parsed);
+    let problem = parsed;
     let line = progress.start(&item.folder, mode);
     let start = Instant::now();
     if mode == "optimize" {
@@ -547,12 +539,12 @@ fn run_one(item: &Item, opts: &BatchOptions, progress: &Progress) -> (Row, bool)
         } else {
             run::Checkpoint::Fresh
         };
-        match run::optimize(problem, &dir, optimizer_progress(&line), checkpoint) {
+        match run::optimize(problem, &dir, warm, optimizer_progress(&line), checkpoint) {
             Ok((outcome, opt)) => {
                 let r = &opt.result;
                 row.status = optimizer::status_name(&r.status).into();
                 row.ok = outcome.success;
-                row.payload_kg = payload(&opt.problem_value);
+                row.payload_kg = payload(problem, Some(&opt.design));
                 row.final_mass_kg = finite(outcome.summary.final_state.mass_kg);
                 row.max_constraint_violation = finite(r.max_violation);
                 row.iterations = Some(r.iterations);
@@ -576,7 +568,7 @@ fn run_one(item: &Item, opts: &BatchOptions, progress: &Progress) -> (Row, bool)
                 let s = &outcome.summary;
                 row.status = s.status.clone();
                 row.ok = outcome.success;
-                row.payload_kg = payload(&problem.value);
+                row.payload_kg = payload(problem, None);
                 row.final_mass_kg = finite(s.final_state.mass_kg);
                 if !outcome.success {
                     row.error = s.reason.clone();

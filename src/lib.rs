@@ -5,6 +5,7 @@
 //! [`problem`] reads and validates problem files; [`output`] writes results.
 
 pub mod atmosphere;
+pub mod design;
 pub mod dynamics;
 pub mod earth;
 pub mod integrators;

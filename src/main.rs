@@ -188,7 +188,7 @@ fn optimize(
         Ok(p) => p,
         Err(code) => return code,
     };
-    if problem.config.optimize.is_none() {
+    if problem.formulation.is_none() {
         eprintln!(
             "error: {}: the problem has no [optimize] section",
             file.display()
@@ -222,7 +222,7 @@ fn optimize(
     } else {
         run::Checkpoint::Off
     };
-    let result = run::optimize(&problem, &dir, progress, checkpoint);
+    let result = run::optimize(&problem, &dir, None, progress, checkpoint);
     if let Some(bar) = live {
         bar.finish_and_clear();
     }

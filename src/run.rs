@@ -2,11 +2,10 @@
 //! The CLI and the batch runner both go through here.
 
 use crate::mission::{self, Status};
-use crate::optimizer::{self, sqp, OptimizeError, Optimum};
+use crate::optimizer::{self, sqp, OptimizeError, Optimum, Options};
 use crate::output::{self, OutputError, Summary};
 use crate::plots::{self, Limit};
 use crate::problem::Problem;
-use crate::quantity::Quantity;
 use std::path::Path;
 
 /// What a run did, for the caller's exit code and for batch tables.
@@ -23,17 +22,14 @@ pub enum RunError {
     Output(#[from] OutputError),
     #[error(transparent)]
     Optimize(#[from] OptimizeError),
+    #[error("{0}: the problem has no [optimize] section")]
+    NothingToOptimize(String),
 }
 
 impl RunError {
     /// Bad input (exit code 2) rather than a failed run.
     pub fn is_bad_input(&self) -> bool {
-        matches!(
-            self,
-            RunError::Optimize(OptimizeError::Shooting(
-                optimizer::shooting::ShootingError::Invalid { .. }
-            ))
-        )
+        matches!(self, RunError::NothingToOptimize(_))
     }
 }
 
@@ -61,15 +57,20 @@ pub enum Checkpoint {
     Resume,
 }
 
-/// Optimize the problem and write `summary.json` (with `optimization`), `trajectory.csv`,
-/// `history.csv` and `optimum.toml` into `dir`. A checkpoint is removed once the results are
-/// written.
+/// Optimize the problem (from design `start` when given, else the file's) and write
+/// `summary.json` (with `optimization`), `trajectory.csv`, `history.csv` and `optimum.toml` into
+/// `dir`. A checkpoint is removed once the results are written.
 pub fn optimize(
     problem: &Problem,
     dir: &Path,
+    start: Option<Vec<f64>>,
     progress: Option<sqp::ProgressFn>,
     checkpoint: Checkpoint,
 ) -> Result<(Outcome, Optimum), RunError> {
+    let formulation = problem
+        .formulation
+        .as_ref()
+        .ok_or_else(|| RunError::NothingToOptimize(problem.file.clone()))?;
     let checkpoint_dir = dir.join("checkpoint");
     let io = |source| OutputError::Io {
         path: checkpoint_dir.display().to_string(),
@@ -78,10 +79,14 @@ pub fn optimize(
     if checkpoint == Checkpoint::Fresh && checkpoint_dir.exists() {
         std::fs::remove_dir_all(&checkpoint_dir).map_err(io)?;
     }
-    let opt = optimizer::optimize_checkpointed(
-        problem,
-        progress,
-        (checkpoint != Checkpoint::Off).then_some(checkpoint_dir.as_path()),
+    let opt = optimizer::optimize(
+        &problem.mission,
+        formulation,
+        Options {
+            start,
+            progress,
+            checkpoint_dir: (checkpoint != Checkpoint::Off).then_some(checkpoint_dir.as_path()),
+        },
     )?;
     let summary = optimization_summary(&opt);
     output::write_flight(dir, &opt.mission, &opt.flight, &summary)?;
@@ -92,10 +97,11 @@ pub fn optimize(
     let mut svgs = plots::flight_svgs(&opt.mission, &opt.flight, &limits(problem));
     svgs.extend(plots::history_svgs(&opt.result.history));
     crate::report::write(dir, &summary, &problem.config.description, &svgs)?;
-    let text = toml::to_string(&opt.problem_value).map_err(|e| OutputError::Encode {
-        path: dir.join("optimum.toml").display().to_string(),
-        message: e.to_string(),
-    })?;
+    let text = crate::problem::optimum_toml(&problem.source, &opt.shooting.start, &opt.design)
+        .map_err(|message| OutputError::Encode {
+            path: dir.join("optimum.toml").display().to_string(),
+            message,
+        })?;
     output::write_atomic(&dir.join("optimum.toml"), text.as_bytes())?;
     if checkpoint != Checkpoint::Off && checkpoint_dir.exists() {
         std::fs::remove_dir_all(&checkpoint_dir).map_err(io)?;
@@ -106,16 +112,14 @@ pub fn optimize(
 
 /// The path limits of the problem's `[optimize]` section, drawn on the plots.
 fn limits(problem: &Problem) -> Vec<Limit> {
-    let Some(opt) = &problem.config.optimize else {
+    let Some(f) = &problem.formulation else {
         return Vec::new();
     };
-    opt.path
+    f.path
         .iter()
-        .filter_map(|p| {
-            Some(Limit {
-                quantity: Quantity::from_name(&p.quantity)?,
-                value: p.max.or(p.max_abs)?,
-            })
+        .map(|p| Limit {
+            quantity: p.quantity,
+            value: p.max,
         })
         .collect()
 }

@@ -94,6 +94,18 @@ fn solve3(m: [[f64; 3]; 3], b: [f64; 3]) -> [f64; 3] {
     x
 }
 
+/// Optimize a loaded problem as `ascent optimize` does, from `start` or the file's design.
+fn optimize_from(
+    p: &problem::Problem,
+    checkpoint_dir: Option<&Path>,
+) -> Result<optimizer::Optimum, optimizer::OptimizeError> {
+    let options = optimizer::Options {
+        checkpoint_dir,
+        ..Default::default()
+    };
+    optimizer::optimize(&p.mission, p.formulation.as_ref().expect("[optimize]"), options)
+}
+
 fn problem(name: &str) -> problem::Problem {
     let path = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("problems")
@@ -104,7 +116,7 @@ fn problem(name: &str) -> problem::Problem {
 #[test]
 fn flat_earth_pitch_table_optimum_is_the_linear_tangent_law() {
     let (a, b, tf) = indirect_solution();
-    let opt = optimizer::optimize(&problem("flat_earth_linear_tangent.toml"), None)
+    let opt = optimize_from(&problem("flat_earth_linear_tangent.toml"), None)
         .expect("optimizer runs");
     assert_eq!(
         opt.result.status,
@@ -150,7 +162,7 @@ fn minotaur_iterates_are_bit_identical_with_one_and_two_threads() {
             .num_threads(threads)
             .build()
             .unwrap();
-        pool.install(|| optimizer::optimize(&p, None).expect("optimizer runs"))
+        pool.install(|| optimize_from(&p, None).expect("optimizer runs"))
     };
     let (one, two) = (run(1), run(2));
     let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
@@ -167,7 +179,7 @@ fn optimum_is_bit_identical_with_one_and_two_threads() {
             .num_threads(threads)
             .build()
             .unwrap();
-        pool.install(|| optimizer::optimize(&p, None).expect("optimizer runs"))
+        pool.install(|| optimize_from(&p, None).expect("optimizer runs"))
     };
     let (one, two) = (run(1), run(2));
     let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
@@ -192,7 +204,7 @@ fn optimum_is_bit_identical_with_one_and_two_threads() {
 #[test]
 fn two_burn_transfer_circularizes_at_13200_km_near_the_hohmann_propellant() {
     let p = problem("leo_meo_two_burn.toml");
-    let opt = optimizer::optimize(&p, None).expect("optimizer runs");
+    let opt = optimize_from(&p, None).expect("optimizer runs");
     assert_eq!(
         opt.result.status,
         SqpStatus::Converged,
@@ -223,7 +235,7 @@ fn two_burn_transfer_circularizes_at_13200_km_near_the_hohmann_propellant() {
 #[test]
 fn minotaur_payload_optimum_meets_every_constraint_and_reflies_from_its_written_design() {
     let p = problem("minotaur_v_mto.toml");
-    let opt = optimizer::optimize(&p, None).expect("optimizer runs");
+    let opt = optimize_from(&p, None).expect("optimizer runs");
     assert_eq!(
         opt.result.status,
         SqpStatus::Converged,
@@ -263,7 +275,8 @@ fn minotaur_payload_optimum_meets_every_constraint_and_reflies_from_its_written_
         .collect();
     assert!(!active.is_empty(), "no path limit is active");
     // Re-simulate from the optimum written as a problem file: same payload, same orbit.
-    let text = toml::to_string(&opt.problem_value).expect("optimum serializes");
+    let text = problem::optimum_toml(&p.source, &opt.shooting.start, &opt.design)
+        .expect("optimum serializes");
     let again = problem::parse(&text, "optimum.toml").expect("optimum file is valid");
     assert_eq!(again.mission.vehicle.payload_mass_kg, opt.design[0]);
     let flight = ascent::mission::fly(&again.mission);
@@ -285,7 +298,7 @@ fn minotaur_payload_optimum_meets_every_constraint_and_reflies_from_its_written_
         text.matches("_deg = [").count()
     );
     let auto = problem::parse(&auto, "minotaur_auto.toml").expect("tables may be left out");
-    let from_default = optimizer::optimize(&auto, None).expect("optimizer runs");
+    let from_default = optimize_from(&auto, None).expect("optimizer runs");
     assert_eq!(
         from_default.result.status,
         SqpStatus::Converged,
@@ -312,7 +325,7 @@ fn minotaur_payload_optimum_meets_every_constraint_and_reflies_from_its_written_
 fn perturbed_late_phase_variables_resume_the_nominal_flight_with_the_same_bits() {
     use ascent::optimizer::shooting::Shooting;
     let p = problem("minotaur_v_mto.toml");
-    let s = Shooting::new(&p).expect("design builds"); // flies the start from launch
+    let s = Shooting::new(&p.mission, p.formulation.as_ref().unwrap()).expect("design builds"); // flies the start from launch
     let x0 = s.initial();
     for name in [
         "phases.stage3_ignition.steering.pitch_deg[1]",
@@ -352,11 +365,11 @@ fn an_interrupted_optimization_resumes_from_its_checkpoint_to_the_same_optimum()
     )
     .unwrap();
     let dir = tempfile::tempdir().unwrap();
-    let straight = optimizer::optimize(&full, None).unwrap();
+    let straight = optimize_from(&full, None).unwrap();
     // "Killed" after one iteration: the checkpoint stays behind; the rerun picks it up.
-    let first = optimizer::optimize_checkpointed(&cut, None, Some(dir.path())).unwrap();
+    let first = optimize_from(&cut, Some(dir.path())).unwrap();
     assert_eq!(first.result.status, SqpStatus::IterationLimit);
-    let resumed = optimizer::optimize_checkpointed(&full, None, Some(dir.path())).unwrap();
+    let resumed = optimize_from(&full, Some(dir.path())).unwrap();
     assert_eq!(
         resumed.result.status,
         SqpStatus::Converged,
@@ -380,7 +393,7 @@ fn linear_tangent_problem_converges_from_the_built_starting_design_too() {
     let end = start + text[start..].find(']').unwrap() + 1;
     let auto = format!("{}{}", &text[..start], &text[end..]);
     let p = problem::parse(&auto, "lt_auto.toml").expect("pitch_deg may be left out");
-    let opt = optimizer::optimize(&p, None).expect("optimizer runs");
+    let opt = optimize_from(&p, None).expect("optimizer runs");
     assert_eq!(
         opt.result.status,
         SqpStatus::Converged,

@@ -1,12 +1,15 @@
-//! Optimization: the problem interface ([`nlp`]), finite-difference derivatives ([`fd`]),
-//! an SQP solver run by argmin ([`sqp`]) and the trajectory shooting layer ([`shooting`]).
+//! Optimization: what to optimize ([`formulation`]), the problem interface ([`nlp`]),
+//! finite-difference derivatives ([`fd`]), an SQP solver run by argmin ([`sqp`]) and the
+//! trajectory shooting layer ([`shooting`]). Nothing here reads files: `run` hands in a built
+//! mission and formulation.
 pub mod fd;
+pub mod formulation;
 pub mod nlp;
 pub mod shooting;
 pub mod sqp;
 
 use crate::mission::{self, Flight, Mission};
-use crate::problem::{FiniteDifference, Problem};
+use formulation::Formulation;
 use shooting::{Shooting, ShootingError};
 use sqp::{IterRecord, ProgressFn, SqpResult, SqpSettings, SqpStatus};
 
@@ -19,8 +22,6 @@ pub struct Optimum {
     pub design: Vec<f64>,
     pub mission: Mission,
     pub flight: Flight,
-    /// The problem file's value tree with the optimum design written in.
-    pub problem_value: toml::Value,
     pub wall_time_s: f64,
 }
 
@@ -32,7 +33,7 @@ pub enum OptimizeError {
     Sqp(#[from] sqp::SqpError),
 }
 
-/// SQP settings from the problem's `[optimize.settings]`.
+/// SQP settings from the formulation's settings.
 pub fn sqp_settings(s: &Shooting) -> SqpSettings {
     let cfg = &s.settings;
     let mut settings = SqpSettings::default();
@@ -47,51 +48,59 @@ pub fn sqp_settings(s: &Shooting) -> SqpSettings {
     }
     let n = s.variables.len();
     settings.fd = match cfg.finite_difference {
-        FiniteDifference::Forward => fd::FdSettings::forward(),
-        FiniteDifference::Central => fd::FdSettings::central(),
+        fd::FdKind::Forward => fd::FdSettings::forward(),
+        fd::FdKind::Central => fd::FdSettings::central(),
     };
     let step = cfg.fd_step.unwrap_or(match cfg.finite_difference {
-        FiniteDifference::Forward => 1e-6,
-        FiniteDifference::Central => 1e-4,
+        fd::FdKind::Forward => 1e-6,
+        fd::FdKind::Central => 1e-4,
     });
     settings.fd.abs_steps = Some(vec![step; n]);
     settings
 }
 
-/// Optimize a problem with an `[optimize]` section.
-pub fn optimize(problem: &Problem, progress: Option<ProgressFn>) -> Result<Optimum, OptimizeError> {
-    optimize_checkpointed(problem, progress, None)
+/// How to run an optimization besides its formulation.
+#[derive(Default)]
+pub struct Options<'a> {
+    /// Start from this design (physical units, one value per variable) instead of the file's.
+    pub start: Option<Vec<f64>>,
+    pub progress: Option<ProgressFn>,
+    /// Save the solver after every iteration here, resuming from a checkpoint already there.
+    pub checkpoint_dir: Option<&'a std::path::Path>,
 }
 
-/// As [`optimize`], saving the solver after every iteration in `checkpoint_dir` and resuming
-/// from a checkpoint already there.
-pub fn optimize_checkpointed(
-    problem: &Problem,
-    progress: Option<ProgressFn>,
-    checkpoint_dir: Option<&std::path::Path>,
+/// Optimize `formulation` over `mission` (the problem as built, with the file's output sampling).
+pub fn optimize(
+    mission: &Mission,
+    formulation: &Formulation,
+    options: Options,
 ) -> Result<Optimum, OptimizeError> {
     let start = std::time::Instant::now();
-    let shooting = Shooting::new(problem)?;
+    let mut f = formulation.clone();
+    if let Some(x) = &options.start {
+        for (v, &xi) in f.design.variables.iter_mut().zip(x) {
+            v.initial = Some(xi);
+        }
+    }
+    let shooting = Shooting::new(mission, &f)?;
     let mut settings = sqp_settings(&shooting);
-    settings.checkpoint = checkpoint_dir.map(|d| sqp::CheckpointSettings {
+    settings.checkpoint = options.checkpoint_dir.map(|d| sqp::CheckpointSettings {
         directory: d.to_path_buf(),
         name: "sqp".to_string(),
         every: 1,
     });
     let y0 = shooting.scale(&shooting.initial());
-    let result = sqp::solve(&shooting, &y0, &settings, progress)?;
+    let result = sqp::solve(&shooting, &y0, &settings, options.progress)?;
     let design = shooting.unscale(&result.x);
     // Fly the final design with the file's own output sampling.
-    let mission = shooting.mission(&design, problem.mission.output_interval_s.is_none())?;
+    let mission = shooting.mission(&design, mission.output_interval_s.is_none())?;
     let flight = mission::fly(&mission);
-    let problem_value = shooting.problem_value(&design);
     Ok(Optimum {
         shooting,
         result,
         design,
         mission,
         flight,
-        problem_value,
         wall_time_s: start.elapsed().as_secs_f64(),
     })
 }

@@ -1,0 +1,205 @@
+//! Placing errors: a message about a key becomes `FILE:LINE:COLUMN: key `K`: message`.
+
+use super::checks::Invalid;
+use super::vehicle::CoefTable;
+use super::keypath::KeyPath;
+use serde::Deserialize;
+use std::ops::Range;
+
+/// Everything that can be wrong with a problem file.
+#[derive(Debug, thiserror::Error)]
+pub enum ProblemError {
+    #[error("{file}: cannot read the file: {source}")]
+    Io {
+        file: String,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{file}{}: {}{message}", at(*.line, *.column), key.as_ref().map(|k| format!("key `{k}`: ")).unwrap_or_default())]
+    Invalid {
+        file: String,
+        key: Option<String>,
+        line: Option<usize>,
+        column: Option<usize>,
+        message: String,
+    },
+}
+
+fn at(line: Option<usize>, column: Option<usize>) -> String {
+    match (line, column) {
+        (Some(l), Some(c)) => format!(":{l}:{c}"),
+        (Some(l), None) => format!(":{l}"),
+        _ => String::new(),
+    }
+}
+
+/// An error at a place in the source, with the key when known.
+pub(crate) fn located(
+    source: &str,
+    file: &str,
+    span: Option<Range<usize>>,
+    key: Option<String>,
+    message: String,
+) -> ProblemError {
+    let (line, column) = span
+        .map(|s| line_column(source, s.start))
+        .map_or((None, None), |(l, c)| (Some(l), Some(c)));
+    ProblemError::Invalid {
+        file: file.to_string(),
+        key,
+        line,
+        column,
+        message,
+    }
+}
+
+/// A serde error in words a user can act on: the dotted key, its place, what is wrong.
+pub(crate) fn deserialize_error(source: &str, file: &str, e: &toml::de::Error) -> ProblemError {
+    let message = e.message().trim().to_string();
+    let Some(span) = e.span() else {
+        return located(source, file, None, None, message);
+    };
+    // Not TOML at all: there is no key to name, only the place.
+    if toml::de::DeTable::parse(source).is_err() {
+        return located(
+            source,
+            file,
+            Some(span),
+            None,
+            format!("invalid TOML: {message}"),
+        );
+    }
+    let quoted = |prefix: &str| {
+        message
+            .strip_prefix(prefix)
+            .and_then(|m| m.split('`').next())
+            .map(str::to_string)
+    };
+    let (unknown, missing) = (quoted("unknown field `"), quoted("missing field `"));
+    let Some((mut key, mut span)) = key_at(source, span.start, unknown.as_deref()) else {
+        return located(source, file, Some(span), None, message);
+    };
+    let mut message = message
+        .replacen("unknown field", "unknown key", 1)
+        .replace("expected f64", "expected a number");
+    if let Some(field) = missing {
+        key = format!("{key}.{field}");
+        message = format!("missing required key `{field}`");
+    }
+    // serde's "data did not match any variant of untagged enum X" says nothing useful: explain.
+    if let Some(name) = message
+        .strip_prefix("data did not match any variant of untagged enum ")
+        .map(str::to_string)
+    {
+        let lookup = |key: &str| -> Option<toml::Value> {
+            let v: toml::Value = toml::from_str(source).ok()?;
+            KeyPath::parse(key)?.lookup(&v).cloned()
+        };
+        let values_help = "`values` must be a list of numbers (a table against mach or alpha_deg), \
+                           or a list of rows of numbers (one row per mach value, one number per alpha_deg value)";
+        message = match name.as_str() {
+            "CoefConfig" => match lookup(&key) {
+                Some(v @ toml::Value::Table(_)) => match CoefTable::deserialize(v) {
+                    Err(inner) => {
+                        let inner = inner.message().trim().to_string();
+                        if let Some(field) = inner.strip_prefix("unknown field `").and_then(|m| m.split('`').next()) {
+                            key = format!("{key}.{field}");
+                            span = span_of(source, &key).unwrap_or(span);
+                            inner.replacen("unknown field", "unknown key", 1)
+                        } else if let Some(field) = inner.strip_prefix("missing field `").and_then(|m| m.split('`').next()) {
+                            format!("a coefficient table is missing required key `{field}`")
+                        } else if inner.contains("untagged enum TableValues") {
+                            key = format!("{key}.values");
+                            span = span_of(source, &key).unwrap_or(span);
+                            values_help.to_string()
+                        } else {
+                            inner
+                        }
+                    }
+                    Ok(_) => "must be a number or a coefficient table".to_string(),
+                },
+                other => format!(
+                    "must be a number or a table {{ mach = [...], alpha_deg = [...], values = [...] }}, got {}",
+                    other.map_or("nothing", |v| v.type_str())
+                ),
+            },
+            "TableValues" => values_help.to_string(),
+            "PerElement" => "must be a number, or a list of numbers (one per table element)".to_string(),
+            _ => message,
+        };
+    }
+    located(source, file, Some(span), Some(key), message)
+}
+
+fn line_column(source: &str, offset: usize) -> (usize, usize) {
+    let before = &source[..offset.min(source.len())];
+    let line = before.matches('\n').count() + 1;
+    let column = before
+        .rfind('\n')
+        .map_or(before.len(), |i| before.len() - i - 1)
+        + 1;
+    (line, column)
+}
+
+/// Source span of a dotted key's value (or of its deepest part in the file).
+pub(crate) fn span_of(source: &str, key: &str) -> Option<Range<usize>> {
+    KeyPath::parse(key)?.span(source)
+}
+
+/// A validation error placed in the source.
+pub(crate) fn place(source: &str, file: &str, inv: Invalid) -> ProblemError {
+    located(source, file, span_of(source, &inv.key), Some(inv.key), inv.message)
+}
+
+/// The dotted key at a byte offset: the innermost key or value whose span contains it, with that
+/// span. Header tables (`[a.b]`, `[[a]]`) span only their header line, so every node is searched.
+/// With `child`, that key inside the found table is returned instead (it names an unknown key).
+fn key_at(
+    source: &str,
+    offset: usize,
+    child: Option<&str>,
+) -> Option<(String, Range<usize>)> {
+    use toml::de::{DeTable, DeValue};
+    type Span = Range<usize>;
+    fn walk(v: &DeValue, path: &str, out: &mut Vec<(String, Span, Span)>) {
+        match v {
+            DeValue::Table(t) => {
+                for (k, v) in t.iter() {
+                    let p = if path.is_empty() {
+                        k.get_ref().to_string()
+                    } else {
+                        format!("{path}.{}", k.get_ref())
+                    };
+                    out.push((p.clone(), k.span(), v.span()));
+                    walk(v.get_ref(), &p, out);
+                }
+            }
+            DeValue::Array(a) => {
+                for (i, v) in a.iter().enumerate() {
+                    let p = format!("{path}[{i}]");
+                    out.push((p.clone(), v.span(), v.span()));
+                    walk(v.get_ref(), &p, out);
+                }
+            }
+            _ => {}
+        }
+    }
+    let root = DeTable::parse(source).ok()?;
+    let mut nodes = Vec::new();
+    walk(&DeValue::Table(root.get_ref().clone()), "", &mut nodes);
+    // Smallest span containing the offset; on a tie the deeper key (`[[a]]` is both `a` and `a[0]`).
+    let (key, span) = nodes
+        .iter()
+        .flat_map(|(p, ks, vs)| [(p, ks), (p, vs)])
+        .filter(|(_, s)| s.start <= offset && offset <= s.end)
+        .min_by_key(|(p, s)| (s.end - s.start, usize::MAX - p.len()))
+        .map(|(p, s)| (p.clone(), s.clone()))?;
+    if let Some(c) = child {
+        let want = format!("{key}.{c}");
+        if let Some((p, ks, _)) = nodes.iter().find(|(p, ..)| *p == want) {
+            return Some((p.clone(), ks.clone()));
+        }
+    }
+    Some((key, span))
+}
+

@@ -1,0 +1,163 @@
+//! Problem files: the TOML schema, its validation, and the build into a [`Mission`] and, for an
+//! `[optimize]` section, a typed [`Formulation`]. One module per section of the file, each with
+//! its serde struct beside its build; `keypath` is the one grammar for dotted paths, `errors`
+//! places messages in the source, `checks` holds the shared checks. Every dimensional key carries
+//! its unit in its name; angles in files are degrees. The format is `docs/problem-format.md`.
+
+mod checks;
+mod environment;
+mod errors;
+mod integrator;
+pub mod keypath;
+mod launch;
+mod optimize;
+mod optimum;
+mod phases;
+mod steering;
+mod vehicle;
+
+pub use checks::Invalid;
+pub use environment::{AtmosphereConfig, AtmosphereModel, EarthConfig, EarthModel, WindConfig};
+pub use errors::ProblemError;
+pub use integrator::{IntegratorConfig, MethodName};
+pub use launch::LaunchConfig;
+pub use optimize::{
+    FiniteDifference, ObjectiveConfig, OptimizeConfig, OptimizerSettingsConfig, PathConfig,
+    PerElement, TerminalConfig, VariableConfig,
+};
+pub use optimum::optimum_toml;
+pub use phases::PhaseConfig;
+pub use steering::{Interpolation, SteeringConfig};
+pub use vehicle::{
+    AeroConfig, CoefConfig, CoefTable, MassConfig, StageConfig, TableValues, ThrustProfileConfig,
+    VehicleConfig,
+};
+
+use crate::design::Law;
+use crate::dynamics::Environment;
+use crate::mission::Mission;
+use crate::optimizer::formulation::Formulation;
+use checks::{invalid, positive};
+use serde::Deserialize;
+use std::collections::BTreeMap;
+use std::path::Path;
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProblemConfig {
+    pub name: String,
+    #[serde(default)]
+    pub description: String,
+    pub earth: EarthConfig,
+    #[serde(default)]
+    pub atmosphere: AtmosphereConfig,
+    pub wind: Option<WindConfig>,
+    pub launch: LaunchConfig,
+    pub vehicle: VehicleConfig,
+    #[serde(default)]
+    pub aero: BTreeMap<String, AeroConfig>,
+    pub phases: Vec<PhaseConfig>,
+    #[serde(default)]
+    pub integrator: IntegratorConfig,
+    #[serde(default)]
+    pub output: OutputConfig,
+    /// Read by `ascent optimize`; validated at load, ignored by `simulate`.
+    pub optimize: Option<OptimizeConfig>,
+}
+
+#[derive(Debug, Clone, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct OutputConfig {
+    pub interval_s: Option<f64>,
+}
+
+/// A loaded, validated problem: its source, its schema values, its mission and, when it has an
+/// `[optimize]` section, what to optimize.
+#[derive(Debug, Clone)]
+pub struct Problem {
+    pub file: String,
+    pub source: String,
+    pub config: ProblemConfig,
+    pub mission: Mission,
+    pub formulation: Option<Formulation>,
+}
+
+/// Read, parse and validate a problem file.
+pub fn load(path: &Path) -> Result<Problem, ProblemError> {
+    let file = path.display().to_string();
+    let source = std::fs::read_to_string(path).map_err(|source| ProblemError::Io {
+        file: file.clone(),
+        source,
+    })?;
+    parse(&source, &file)
+}
+
+/// Parse and validate problem text; `file` names it in errors.
+pub fn parse(source: &str, file: &str) -> Result<Problem, ProblemError> {
+    let config: ProblemConfig =
+        toml::from_str(source).map_err(|e| errors::deserialize_error(source, file, &e))?;
+    let (mission, laws) = config
+        .build()
+        .map_err(|inv| errors::place(source, file, inv))?;
+    let formulation = config
+        .optimize
+        .as_ref()
+        .map(|o| o.build(&config, &mission, &laws))
+        .transpose()
+        .map_err(|inv| errors::place(source, file, inv))?;
+    Ok(Problem {
+        file: file.to_string(),
+        source: source.to_string(),
+        config,
+        mission,
+        formulation,
+    })
+}
+
+impl ProblemConfig {
+    /// Validate and convert to SI radians: the mission, and the phases' laws that have
+    /// parameters `(phase, law, values left out)`.
+    pub fn build(&self) -> Result<(Mission, Vec<(usize, Law, bool)>), Invalid> {
+        if self.name.trim().is_empty() {
+            return Err(invalid("name", "must not be empty"));
+        }
+        let earth = self.earth.build()?;
+        let atmosphere = self.atmosphere.build()?;
+        let wind = self.wind.as_ref().map(|w| w.build()).transpose()?;
+        let vehicle = self.vehicle.build()?;
+        let mut aero_names: Vec<&String> = Vec::new();
+        let mut aero = Vec::new();
+        for (name, a) in &self.aero {
+            aero.push(a.build(&format!("aero.{name}"))?);
+            aero_names.push(name);
+        }
+        let start = self.launch.build(&earth, vehicle.initial_mass())?;
+        let env = Environment {
+            earth,
+            atmosphere,
+            wind,
+            plane: start.plane,
+        };
+        let (integrator, max_time_s) = self.integrator.build_global()?;
+        let (phases, laws) = self.build_phases(&vehicle, &aero_names, &integrator)?;
+        let output_interval_s = self
+            .output
+            .interval_s
+            .map(|v| positive("output.interval_s", v))
+            .transpose()?;
+        let mission = Mission {
+            name: self.name.clone(),
+            env,
+            vehicle,
+            aero,
+            initial_state: start.state,
+            rail: start.rail,
+            impact_altitude_m: start.impact_altitude_m,
+            phases,
+            integrator,
+            max_time_s,
+            output_interval_s,
+        };
+        Ok((mission, laws))
+    }
+}

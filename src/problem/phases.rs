@@ -1,0 +1,299 @@
+//! `[[phases]]`: the flight sequence, each phase's start condition and actions.
+
+use super::checks::{finite, invalid, non_negative, Invalid};
+use super::integrator::IntegratorConfig;
+use super::steering::SteeringConfig;
+use super::ProblemConfig;
+use crate::design::Law;
+use crate::integrators::{Direction, Settings};
+use crate::mission::{Actions, AeroChoice, Phase, Trigger};
+use crate::quantity::Quantity;
+use crate::vehicle::Vehicle;
+use serde::Deserialize;
+use std::collections::BTreeMap;
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PhaseConfig {
+    pub name: String,
+    pub start: toml::Table,
+    #[serde(default)]
+    pub ignite: Vec<String>,
+    #[serde(default)]
+    pub cutoff: Vec<String>,
+    #[serde(default)]
+    pub jettison: Vec<String>,
+    pub throttle: Option<BTreeMap<String, f64>>,
+    pub steering: Option<SteeringConfig>,
+    pub aero: Option<String>,
+    pub integrator: Option<IntegratorConfig>,
+    #[serde(default)]
+    pub terminate: bool,
+}
+
+impl ProblemConfig {
+    /// The phases, and the laws of those whose steering has parameters (for the design).
+    pub(crate) fn build_phases(
+        &self,
+        vehicle: &Vehicle,
+        aero_names: &[&String],
+        integrator: &Settings,
+    ) -> Result<(Vec<Phase>, Vec<(usize, Law, bool)>), Invalid> {
+        if self.phases.is_empty() {
+            return Err(invalid("phases", "at least one phase is needed"));
+        }
+        let stage_index = |key: &str, name: &str| {
+            vehicle
+                .stages
+                .iter()
+                .position(|s| s.name == name)
+                .ok_or_else(|| invalid(key, format!("no stage named '{name}' in vehicle.stages")))
+        };
+        let mut phases = Vec::new();
+        let mut laws = Vec::new();
+        let mut names: Vec<&str> = Vec::new();
+        for (i, p) in self.phases.iter().enumerate() {
+            let k = format!("phases[{i}]");
+            if names.contains(&p.name.as_str()) {
+                return Err(invalid(
+                    format!("{k}.name"),
+                    format!("phase name '{}' is used twice", p.name),
+                ));
+            }
+            names.push(&p.name);
+            let start = parse_trigger(&format!("{k}.start"), &p.start, &stage_index)?;
+            if i == 0 && start != Trigger::Time(0.0) {
+                return Err(invalid(
+                    format!("{k}.start"),
+                    "the first phase must start at launch: start = { time_s = 0.0 }",
+                ));
+            }
+            let mut actions = Actions::default();
+            for (j, name) in p.jettison.iter().enumerate() {
+                let key = format!("{k}.jettison[{j}]");
+                if let Some(s) = vehicle.stages.iter().position(|s| &s.name == name) {
+                    actions.jettison_stages.push(s);
+                } else if let Some(m) = vehicle.jettisonables.iter().position(|m| &m.name == name) {
+                    actions.jettison_masses.push(m);
+                } else {
+                    return Err(invalid(
+                        key,
+                        format!("'{name}' is neither a stage nor a vehicle.jettison mass"),
+                    ));
+                }
+            }
+            for (j, name) in p.cutoff.iter().enumerate() {
+                actions
+                    .cutoff
+                    .push(stage_index(&format!("{k}.cutoff[{j}]"), name)?);
+            }
+            for (j, name) in p.ignite.iter().enumerate() {
+                actions
+                    .ignite
+                    .push(stage_index(&format!("{k}.ignite[{j}]"), name)?);
+            }
+            for (name, &value) in p.throttle.iter().flatten() {
+                let key = format!("{k}.throttle.{name}");
+                let s = stage_index(&key, name)?;
+                let e = &vehicle.stages[s].engine;
+                if !(value >= e.throttle_min && value <= e.throttle_max) {
+                    return Err(invalid(
+                        key,
+                        format!(
+                            "{value} is outside the stage's throttle range [{}, {}]",
+                            e.throttle_min, e.throttle_max
+                        ),
+                    ));
+                }
+                actions.throttle.push((s, value));
+            }
+            // A table the optimizer designs may leave its values out (see `design::Design::start`).
+            let designed = |field: &str| {
+                self.optimize.as_ref().is_some_and(|o| {
+                    o.variables.iter().any(|v| {
+                        super::optimize::designed_field(self, &v.path)
+                            .is_some_and(|(phase, f)| phase == i && f == field)
+                    })
+                })
+            };
+            let built = p
+                .steering
+                .as_ref()
+                .map(|s| s.build(&format!("{k}.steering"), &designed))
+                .transpose()?;
+            let steering = built.map(|b| {
+                if let Some(law) = b.law {
+                    laws.push((i, law, b.values_left_out));
+                }
+                b.steering
+            });
+            if i == 0 && steering.is_none() {
+                return Err(invalid(
+                    format!("{k}.steering"),
+                    "the first phase needs a steering law",
+                ));
+            }
+            let aero = match p.aero.as_deref() {
+                None => None,
+                Some("none") => Some(AeroChoice::Off),
+                Some(name) => Some(AeroChoice::Model(
+                    aero_names
+                        .iter()
+                        .position(|n| n.as_str() == name)
+                        .ok_or_else(|| {
+                            invalid(
+                                format!("{k}.aero"),
+                                format!("no aero model named '{name}' (and not \"none\")"),
+                            )
+                        })?,
+                )),
+            };
+            let aero = if i == 0 && aero.is_none() {
+                Some(if aero_names.is_empty() {
+                    AeroChoice::Off
+                } else {
+                    AeroChoice::Model(0)
+                })
+            } else {
+                aero
+            };
+            let integrator = p
+                .integrator
+                .as_ref()
+                .map(|c| c.build_override(&format!("{k}.integrator"), &self.integrator, integrator))
+                .transpose()?;
+            phases.push(Phase {
+                name: p.name.clone(),
+                start,
+                actions,
+                steering,
+                aero,
+                integrator,
+                terminate: p.terminate,
+            });
+        }
+        Ok((phases, laws))
+    }
+}
+
+pub(crate) fn parse_trigger(
+    key: &str,
+    t: &toml::Table,
+    stage_index: &dyn Fn(&str, &str) -> Result<usize, Invalid>,
+) -> Result<Trigger, Invalid> {
+    let number = |name: &str| -> Result<f64, Invalid> {
+        let k = format!("{key}.{name}");
+        match &t[name] {
+            toml::Value::Float(v) => finite(&k, *v),
+            toml::Value::Integer(v) => Ok(*v as f64),
+            other => Err(invalid(
+                k,
+                format!("must be a number, got {}", other.type_str()),
+            )),
+        }
+    };
+    let direction = match t.get("direction") {
+        None => Direction::Either,
+        Some(toml::Value::String(s)) => match s.as_str() {
+            "rising" => Direction::Rising,
+            "falling" => Direction::Falling,
+            "either" => Direction::Either,
+            _ => {
+                return Err(invalid(
+                    format!("{key}.direction"),
+                    format!("'{s}' is not one of rising, falling, either"),
+                ))
+            }
+        },
+        Some(_) => {
+            return Err(invalid(
+                format!("{key}.direction"),
+                "must be a string: rising, falling or either",
+            ))
+        }
+    };
+    let keys: Vec<&str> = t
+        .keys()
+        .map(|k| k.as_str())
+        .filter(|k| *k != "direction")
+        .collect();
+    let one = |trigger: Trigger| {
+        if keys.len() == 1 {
+            Ok(trigger)
+        } else {
+            Err(invalid(
+                key,
+                format!(
+                    "give exactly one start condition, found: {}",
+                    keys.join(", ")
+                ),
+            ))
+        }
+    };
+    if t.contains_key("quantity") {
+        let Some(toml::Value::String(name)) = t.get("quantity") else {
+            return Err(invalid(
+                format!("{key}.quantity"),
+                "must be a quantity name",
+            ));
+        };
+        let quantity = Quantity::from_name(name).ok_or_else(|| {
+            invalid(
+                format!("{key}.quantity"),
+                format!("unknown quantity '{name}'"),
+            )
+        })?;
+        if !t.contains_key("value") {
+            return Err(invalid(key, "`quantity` needs a `value`"));
+        }
+        if keys.len() != 2 {
+            return Err(invalid(
+                key,
+                format!(
+                    "give `quantity`, `value` and optionally `direction`; found: {}",
+                    keys.join(", ")
+                ),
+            ));
+        }
+        let value = number("value")?;
+        return Ok(Trigger::Crossing {
+            quantity,
+            value,
+            direction,
+        });
+    }
+    let Some(&first) = keys.first() else {
+        return Err(invalid(
+            key,
+            "empty start condition: give e.g. time_s, elapsed_s, burnout, apogee or a quantity",
+        ));
+    };
+    match first {
+        "time_s" => one(Trigger::Time(non_negative(&format!("{key}.time_s"), number("time_s")?)?)),
+        "elapsed_s" => one(Trigger::Elapsed(non_negative(&format!("{key}.elapsed_s"), number("elapsed_s")?)?)),
+        "burnout" => match &t["burnout"] {
+            toml::Value::String(s) => one(Trigger::Burnout(stage_index(&format!("{key}.burnout"), s)?)),
+            _ => Err(invalid(format!("{key}.burnout"), "must name a stage")),
+        },
+        "apogee" => match &t["apogee"] {
+            toml::Value::Boolean(true) => one(Trigger::Crossing {
+                quantity: Quantity::Vr,
+                value: 0.0,
+                direction: Direction::Falling,
+            }),
+            _ => Err(invalid(format!("{key}.apogee"), "write apogee = true")),
+        },
+        name => match Quantity::from_name(name) {
+            Some(quantity) => one(Trigger::Crossing {
+                quantity,
+                value: number(name)?,
+                direction,
+            }),
+            None => Err(invalid(
+                format!("{key}.{name}"),
+                format!("unknown start condition '{name}': use time_s, elapsed_s, burnout, apogee, quantity/value, or a quantity name such as altitude_m"),
+            )),
+        },
+    }
+}
+
