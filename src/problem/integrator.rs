@@ -25,14 +25,18 @@ pub struct IntegratorConfig {
     pub max_time_s: Option<f64>,
 }
 
+/// The integrator a file gets when it names none: Dormand-Prince 5(4) with these relative and
+/// absolute tolerances and largest step (s).
+const DEFAULT_DORMAND_PRINCE: (f64, f64, f64) = (1e-10, 1e-10, 10.0);
+
 impl IntegratorConfig {
     /// Settings of the whole flight, and its time limit.
     pub(crate) fn build_global(&self) -> Result<(Settings, f64), Invalid> {
         let defaults = Settings {
             method: Method::DormandPrince {
-                rel_tol: 1e-10,
-                abs_tol: 1e-10,
-                max_step_s: 10.0,
+                rel_tol: DEFAULT_DORMAND_PRINCE.0,
+                abs_tol: DEFAULT_DORMAND_PRINCE.1,
+                max_step_s: DEFAULT_DORMAND_PRINCE.2,
             },
             max_steps: 5_000_000,
             event_time_tol_s: 1e-9,
@@ -96,7 +100,7 @@ impl IntegratorConfig {
                         abs_tol,
                         max_step_s,
                     } => (rel_tol, abs_tol, max_step_s),
-                    _ => (1e-10, 1e-10, 10.0),
+                    _ => DEFAULT_DORMAND_PRINCE,
                 };
                 Method::DormandPrince {
                     rel_tol: positive(&k("rel_tol"), self.rel_tol.unwrap_or(r0))?,
