@@ -2,7 +2,7 @@
 
 mod batch;
 
-use ascent::{optimizer, problem, run};
+use ascent::{optimizer, output, problem, run};
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal;
@@ -27,7 +27,7 @@ enum Command {
     Simulate {
         /// Problem file (TOML).
         file: PathBuf,
-        /// Output folder [default: results/<problem name>/].
+        /// Output folder [default: results/<folder name>/, the name made safe].
         #[arg(long)]
         out: Option<PathBuf>,
         /// No progress display.
@@ -39,7 +39,7 @@ enum Command {
     Optimize {
         /// Problem file (TOML) with an [optimize] section.
         file: PathBuf,
-        /// Output folder [default: results/<problem name>/].
+        /// Output folder [default: results/<folder name>/, the name made safe].
         #[arg(long)]
         out: Option<PathBuf>,
         /// No progress display (live line on a terminal, one line per iteration otherwise).
@@ -171,11 +171,28 @@ fn main() -> ExitCode {
     }
 }
 
-fn load(file: &std::path::Path) -> Result<problem::Problem, ExitCode> {
-    problem::load(file).map_err(|e| {
+/// The problem and its results folder name, or exit code 2 for bad input.
+fn load(file: &std::path::Path) -> Result<(problem::Problem, String), ExitCode> {
+    let bad = |e: problem::ProblemError| {
         eprintln!("error: {e}");
         ExitCode::from(2)
-    })
+    };
+    let problem = problem::load(file).map_err(bad)?;
+    let folder = output::problem_folder(&problem).map_err(bad)?;
+    Ok((problem, folder))
+}
+
+/// `--out`, or `results/<folder>/`, where a link is replaced by the folder, not followed.
+fn out_dir(out: Option<PathBuf>, folder: &str) -> Result<PathBuf, ExitCode> {
+    if let Some(out) = out {
+        return Ok(out);
+    }
+    let dir = PathBuf::from("results").join(folder);
+    output::unlink(&dir).map_err(|e| {
+        eprintln!("error: {e}");
+        ExitCode::from(1)
+    })?;
+    Ok(dir)
 }
 
 fn optimize(
@@ -184,7 +201,7 @@ fn optimize(
     quiet: bool,
     checkpoint: bool,
 ) -> ExitCode {
-    let problem = match load(file) {
+    let (problem, folder) = match load(file) {
         Ok(p) => p,
         Err(code) => return code,
     };
@@ -195,6 +212,10 @@ fn optimize(
         );
         return ExitCode::from(2);
     }
+    let dir = match out_dir(out, &folder) {
+        Ok(d) => d,
+        Err(code) => return code,
+    };
     let live = spinner(quiet, format!("{}: optimizing...", problem.mission.name));
     let progress: Option<optimizer::sqp::ProgressFn> = match (&live, quiet) {
         (Some(bar), _) => {
@@ -216,7 +237,6 @@ fn optimize(
             }))
         }
     };
-    let dir = out.unwrap_or_else(|| PathBuf::from("results").join(&problem.mission.name));
     let checkpoint = if checkpoint {
         run::Checkpoint::Resume
     } else {
@@ -255,11 +275,14 @@ fn optimize(
 }
 
 fn simulate(file: &std::path::Path, out: Option<PathBuf>, quiet: bool) -> ExitCode {
-    let problem = match load(file) {
+    let (problem, folder) = match load(file) {
         Ok(p) => p,
         Err(code) => return code,
     };
-    let dir = out.unwrap_or_else(|| PathBuf::from("results").join(&problem.mission.name));
+    let dir = match out_dir(out, &folder) {
+        Ok(d) => d,
+        Err(code) => return code,
+    };
     let live = spinner(quiet, format!("{}: flying...", problem.mission.name));
     let result = run::simulate(&problem, &dir);
     if let Some(bar) = live {

@@ -1,11 +1,14 @@
-//! Result files: `summary.json` and `trajectory.csv`, written atomically.
+//! Result files: `summary.json` and `trajectory.csv`, written atomically; the folder name a
+//! problem's results get; writes that stay inside their folder.
 
 use crate::dynamics::{Point, NU};
 use crate::mission::{Flight, Mission};
+use crate::problem::{Problem, ProblemError};
 use crate::quantity::Quantity;
 use serde::Serialize;
 use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
 
 #[derive(Debug, thiserror::Error)]
 pub enum OutputError {
@@ -218,7 +221,11 @@ fn number(v: f64) -> String {
     }
 }
 
-/// Write `bytes` to `path` through a temporary file in the same folder and a rename.
+/// Numbers the temporary files of this process.
+static NEXT_TMP: AtomicU64 = AtomicU64::new(0);
+
+/// Write `bytes` to `path` through a new temporary file in the same folder and a rename, which
+/// replaces a link at `path` rather than following it.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
     let io = |source| OutputError::Io {
         path: path.display().to_string(),
@@ -230,9 +237,17 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
         .file_name()
         .map(|n| n.to_string_lossy().to_string())
         .unwrap_or_default();
-    let tmp: PathBuf = dir.join(format!(".{name}.{}.tmp", std::process::id()));
+    // `create_new` fails on any existing entry, a link included: try the next number.
+    let (tmp, mut f) = loop {
+        let n = NEXT_TMP.fetch_add(1, Ordering::Relaxed);
+        let tmp: PathBuf = dir.join(format!(".{name}.{}.{n}.tmp", std::process::id()));
+        match std::fs::File::create_new(&tmp) {
+            Ok(f) => break (tmp, f),
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
+            Err(e) => return Err(io(e)),
+        }
+    };
     let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
         f.write_all(bytes)?;
         f.sync_all()?;
         std::fs::rename(&tmp, path)
@@ -241,6 +256,117 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
         let _ = std::fs::remove_file(&tmp);
     }
     result.map_err(io)
+}
+
+/// Remove a symbolic link at `path` (never what it points to), so that a folder or file made
+/// there next is made in place. Anything else at `path` is left alone.
+pub fn unlink(path: &Path) -> Result<(), OutputError> {
+    match std::fs::symlink_metadata(path) {
+        Ok(m) if m.file_type().is_symlink() => {
+            std::fs::remove_file(path).map_err(|source| OutputError::Io {
+                path: path.display().to_string(),
+                source,
+            })
+        }
+        _ => Ok(()),
+    }
+}
+
+/// [`unlink`] `dir` and every link directly inside it (for writers that open files in place).
+pub fn unlink_within(dir: &Path) -> Result<(), OutputError> {
+    unlink(dir)?;
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return Ok(());
+    };
+    for e in entries.flatten() {
+        unlink(&e.path())?;
+    }
+    Ok(())
+}
+
+/// Read a file that must lie in its folder: a link is refused, not followed.
+pub fn read_inside(path: &Path) -> std::io::Result<String> {
+    if std::fs::symlink_metadata(path)?.file_type().is_symlink() {
+        return Err(std::io::Error::other(
+            "a symbolic link, not followed out of its folder",
+        ));
+    }
+    std::fs::read_to_string(path)
+}
+
+/// Longest part of a folder name taken from a problem name.
+pub const FOLDER_NAME_MAX: usize = 64;
+
+/// FNV-1a, 64 bit.
+pub fn fnv1a64(bytes: &[u8]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for &b in bytes {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h
+}
+
+/// The folder name for a problem name, the one rule of every command: ASCII letters, digits, `-`,
+/// `_` and `.` are kept and anything else becomes `_`, as does a leading dot or a dot after a dot;
+/// at most [`FOLDER_NAME_MAX`] characters. When that changed the name, `~` and 8 hex digits of a
+/// hash of the whole name follow: `~` is never kept, so a changed name cannot meet a kept one, and
+/// names differing only in what was replaced differ in the hash. `None` when no letter or digit
+/// is left.
+pub fn folder_name(name: &str) -> Option<String> {
+    let mut s = String::with_capacity(name.len());
+    for c in name.chars().take(FOLDER_NAME_MAX) {
+        let dot_ok = !s.is_empty() && !s.ends_with('.');
+        let keep = c.is_ascii_alphanumeric() || c == '-' || c == '_' || (c == '.' && dot_ok);
+        s.push(if keep { c } else { '_' });
+    }
+    if !s.chars().any(|c| c.is_ascii_alphanumeric()) {
+        return None;
+    }
+    if s != name {
+        s.push_str(&format!("~{:08x}", fnv1a64(name.as_bytes()) as u32));
+    }
+    Some(s)
+}
+
+/// A single path component that [`folder_name`] (with a batch's `-<suffix>`es) could have made.
+pub fn is_folder_name(s: &str) -> bool {
+    !s.is_empty()
+        && !s.starts_with('.')
+        && !s.contains("..")
+        && s.len() <= 255
+        && s.chars()
+            .all(|c| c.is_ascii_alphanumeric() || "-_.~".contains(c))
+}
+
+/// The result folder name of a problem, by [`folder_name`]; a name that gives none is an error at
+/// the `name` key.
+pub fn problem_folder(problem: &Problem) -> Result<String, ProblemError> {
+    folder_name(&problem.mission.name).ok_or_else(|| {
+        let (line, column) = name_position(&problem.source).unzip();
+        ProblemError::Invalid {
+            file: problem.file.clone(),
+            key: Some("name".into()),
+            line,
+            column,
+            message: format!(
+                "{:?} has no ASCII letter or digit to name its results folder by",
+                problem.mission.name
+            ),
+        }
+    })
+}
+
+/// Line and column (from 1) of the top-level `name` value in TOML source.
+fn name_position(source: &str) -> Option<(usize, usize)> {
+    let root = toml::de::DeTable::parse(source).ok()?;
+    let start = root.get_ref().get("name")?.span().start;
+    let before = source.get(..start)?;
+    let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+    Some((
+        before.matches('\n').count() + 1,
+        before[line_start..].chars().count() + 1,
+    ))
 }
 
 /// Write `summary.json` and `trajectory.csv` of a flight into `dir`.
@@ -266,4 +392,63 @@ pub fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<(), OutputErro
     })?;
     json.push(b'\n');
     write_atomic(path, &json)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fnv1a64_reference_values() {
+        // Published FNV-1a 64 test vectors (the FNV reference page / draft-eastlake-fnv):
+        // "" -> cbf29ce484222325, "a" -> af63dc4c8601ec8c, "foobar" -> 85944171f73967e8.
+        assert_eq!(fnv1a64(b""), 0xcbf29ce484222325);
+        assert_eq!(fnv1a64(b"a"), 0xaf63dc4c8601ec8c);
+        assert_eq!(fnv1a64(b"foobar"), 0x85944171f73967e8);
+    }
+
+    #[test]
+    fn folder_names() {
+        assert_eq!(
+            folder_name("minotaur_v_mto").as_deref(),
+            Some("minotaur_v_mto")
+        );
+        assert_eq!(folder_name("v1.2-b").as_deref(), Some("v1.2-b"));
+        let escaped = folder_name("../../../tmp/sec_escape").unwrap();
+        // Stable across versions: the example in docs/problem-format.md.
+        assert_eq!(escaped, "_._.__.__tmp_sec_escape~bffbd1b7");
+        assert!(is_folder_name(&escaped));
+        assert_ne!(folder_name("a/b"), folder_name("a\\b"));
+        assert_ne!(folder_name("a/b").as_deref(), Some("a_b"));
+        assert_eq!(
+            folder_name(&"x".repeat(300)).unwrap().len(),
+            FOLDER_NAME_MAX + 9
+        );
+        for bad in ["", "..", "/", "\u{0}", "\u{706b}\u{7bad}"] {
+            assert_eq!(folder_name(bad), None, "{bad:?}");
+        }
+        for bad in ["", ".", "..", "../x", "a/b", "a\\b", ".hidden", "a\nb"] {
+            assert!(!is_folder_name(bad), "{bad:?}");
+        }
+    }
+
+    #[test]
+    fn temporary_files_never_follow_a_link() {
+        let tmp = tempfile::tempdir().unwrap();
+        let (dir, outside) = (tmp.path().join("d"), tmp.path().join("outside"));
+        std::fs::create_dir(&dir).unwrap();
+        std::fs::write(&outside, "keep").unwrap();
+        // Links at the next temporary names of this process, and at the file itself.
+        let next = NEXT_TMP.load(Ordering::Relaxed);
+        for n in next..next + 8 {
+            let tmp_name = format!(".f.{}.{n}.tmp", std::process::id());
+            std::os::unix::fs::symlink(&outside, dir.join(tmp_name)).unwrap();
+        }
+        std::os::unix::fs::symlink(&outside, dir.join("f")).unwrap();
+        write_atomic(&dir.join("f"), b"new").unwrap();
+        assert_eq!(std::fs::read_to_string(&outside).unwrap(), "keep");
+        assert!(std::fs::symlink_metadata(dir.join("f")).unwrap().is_file());
+        assert_eq!(std::fs::read_to_string(dir.join("f")).unwrap(), "new");
+        assert!(read_inside(&dir.join(format!(".f.{}.{next}.tmp", std::process::id()))).is_err());
+    }
 }

@@ -75,6 +75,10 @@ pub fn optimize(
         path: checkpoint_dir.display().to_string(),
         source,
     };
+    // A link there, or in it, would take the solver's files out of `dir`.
+    if checkpoint != Checkpoint::Off {
+        output::unlink_within(&checkpoint_dir)?;
+    }
     if checkpoint == Checkpoint::Fresh && checkpoint_dir.exists() {
         std::fs::remove_dir_all(&checkpoint_dir).map_err(io)?;
     }

@@ -1,5 +1,6 @@
 //! Finding the problem files and naming their result folders.
 
+use ascent::output::{folder_name, problem_folder};
 use ascent::problem;
 use rayon::prelude::*;
 use std::collections::HashMap;
@@ -75,23 +76,11 @@ pub(super) fn discover(paths: &[PathBuf], exclude: &[PathBuf]) -> Result<Vec<Pat
     Ok(out)
 }
 
-/// A name usable as a folder name.
-fn sanitize(name: &str) -> String {
-    let s: String = name
-        .chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || "._-".contains(c) {
-                c
-            } else {
-                '_'
-            }
-        })
-        .collect();
-    if s.is_empty() || s.chars().all(|c| c == '.') {
-        "problem".into()
-    } else {
-        s
-    }
+/// The folder name of a problem name, or else of its file stem, or else `problem`.
+fn folder_of(name: &str, stem: &str) -> String {
+    folder_name(name)
+        .or_else(|| folder_name(stem))
+        .unwrap_or_else(|| "problem".into())
 }
 
 /// Unique folder names, in list order: a shared name gets `-<file stem>`, then `-2`, `-3`...
@@ -152,7 +141,10 @@ pub(super) fn prepare(files: &[PathBuf]) -> Vec<Item> {
             let text = std::fs::read_to_string(file)
                 .map_err(|e| format!("{}: cannot read the file: {e}", file.display()));
             let parsed = match &text {
-                Ok(t) => problem::parse(t, &file.display().to_string()).map_err(|e| e.to_string()),
+                // A name that gives no folder name is bad input, as for `simulate`.
+                Ok(t) => problem::parse(t, &file.display().to_string())
+                    .and_then(|p| problem_folder(&p).map(|_| p))
+                    .map_err(|e| e.to_string()),
                 Err(e) => Err(e.clone()),
             };
             let stem = file
@@ -178,11 +170,22 @@ pub(super) fn prepare(files: &[PathBuf]) -> Vec<Item> {
             }
         })
         .collect();
-    let names: Vec<String> = items.iter().map(|i| sanitize(&i.name)).collect();
-    let stems: Vec<String> = items
+    let file_stems: Vec<String> = items
         .iter()
-        .map(|i| sanitize(&i.file.file_stem().unwrap_or_default().to_string_lossy()))
+        .map(|i| {
+            i.file
+                .file_stem()
+                .unwrap_or_default()
+                .to_string_lossy()
+                .into_owned()
+        })
         .collect();
+    let names: Vec<String> = items
+        .iter()
+        .zip(&file_stems)
+        .map(|(i, s)| folder_of(&i.name, s))
+        .collect();
+    let stems: Vec<String> = file_stems.iter().map(|s| folder_of(s, "")).collect();
     for (item, folder) in items.iter_mut().zip(unique_folders(&names, &stems)) {
         item.folder = folder;
     }

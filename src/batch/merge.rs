@@ -25,11 +25,12 @@ pub fn merge(opts: MergeOptions) -> ExitCode {
             tolerance = s.tolerance;
         }
         let prefix = relative(&opts.out, &dir);
+        // The folder, checked by `read_summary`, not the row's own `path`, which could lead anywhere.
         for mut r in s.problems {
             r.path = if prefix == "." {
-                r.path
+                r.folder.clone()
             } else {
-                format!("{prefix}/{}", r.path)
+                format!("{prefix}/{}", r.folder)
             };
             rows.push(r);
         }

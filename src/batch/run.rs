@@ -3,14 +3,20 @@
 use super::discovery::Item;
 use super::progress::{optimizer_progress, Progress};
 use super::warm_start::{payload, warm_start};
-use super::{fnv1a64, BatchOptions, Row, ROW_FILE};
+use super::{BatchOptions, Row, ROW_FILE};
 use ascent::optimizer;
-use ascent::output::write_json;
+use ascent::output::{fnv1a64, read_inside, unlink, write_json};
 use ascent::run;
+use std::path::Path;
 use std::time::Instant;
 
 fn finite(x: f64) -> Option<f64> {
     x.is_finite().then_some(x)
+}
+
+/// A file itself, not a link to one.
+fn plain_file(p: &Path) -> bool {
+    std::fs::symlink_metadata(p).is_ok_and(|m| m.is_file())
 }
 
 /// Run one problem into `out/<folder>/` and return its row (or the row of an earlier finished run
@@ -56,7 +62,15 @@ pub(super) fn run_one(item: &Item, opts: &BatchOptions, progress: &Progress) -> 
     let mut hashed = text.clone();
     let mut warm = None;
     if let (Some(wdir), "optimize") = (&opts.warm_start, mode) {
-        match warm_start(parsed, &wdir.join(&item.folder)) {
+        let earlier = wdir.join(&item.folder);
+        // Only an earlier summary inside the --warm-start folder is read.
+        let linked = std::fs::symlink_metadata(&earlier).is_ok_and(|m| m.is_symlink())
+            || !plain_file(&earlier.join("summary.json"));
+        match if linked {
+            Err("no earlier summary.json (links are not followed)".into())
+        } else {
+            warm_start(parsed, &earlier)
+        } {
             Ok((p, design)) => {
                 hashed.push_str("\0warm-start\0");
                 hashed.push_str(&serde_json::to_string(&design).unwrap_or_default());
@@ -67,16 +81,24 @@ pub(super) fn run_one(item: &Item, opts: &BatchOptions, progress: &Progress) -> 
         }
     }
     row.problem_sha = format!("{:016x}", fnv1a64(hashed.as_bytes()));
+    // A link in place of the problem's folder is replaced by the folder, never followed.
+    if let Err(e) = unlink(&dir) {
+        row.status = "error".into();
+        row.error = e.to_string();
+        progress.finish(None, &row, false);
+        return (row, false);
+    }
     let row_path = dir.join(ROW_FILE);
     if opts.resume {
-        let earlier: Option<Row> = std::fs::read_to_string(&row_path)
+        let earlier: Option<Row> = read_inside(&row_path)
             .ok()
             .and_then(|t| serde_json::from_str(&t).ok());
         if let Some(mut earlier) = earlier {
             if earlier.problem_sha == row.problem_sha
                 && earlier.file == row.file
-                && dir.join("summary.json").is_file()
+                && plain_file(&dir.join("summary.json"))
             {
+                earlier.folder = item.folder.clone();
                 earlier.path = item.folder.clone();
                 earlier.regression.clear();
                 progress.finish(None, &earlier, true);

@@ -3,21 +3,30 @@
 use super::index::index_html;
 use super::regression::{compare, print_table};
 use super::{BatchSummary, Row};
-use ascent::output::{write_atomic, write_json};
+use ascent::output::{is_folder_name, read_inside, write_atomic, write_json};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-/// Read a batch `summary.json` (a file, or the folder holding it).
+/// Read a batch `summary.json` (a file, or the folder holding it, where a link is not followed).
+/// Every row must name a problem folder inside the summary's folder.
 pub(super) fn read_summary(path: &Path) -> Result<(PathBuf, BatchSummary), String> {
-    let file = if path.is_dir() {
-        path.join("summary.json")
+    let (file, text) = if path.is_dir() {
+        let file = path.join("summary.json");
+        let text = read_inside(&file);
+        (file, text)
     } else {
-        path.to_path_buf()
+        (path.to_path_buf(), std::fs::read_to_string(path))
     };
-    let text = std::fs::read_to_string(&file)
-        .map_err(|e| format!("{}: cannot read: {e}", file.display()))?;
+    let text = text.map_err(|e| format!("{}: cannot read: {e}", file.display()))?;
     let s: BatchSummary = serde_json::from_str(&text)
         .map_err(|e| format!("{}: not a batch summary: {e}", file.display()))?;
+    if let Some(r) = s.problems.iter().find(|r| !is_folder_name(&r.folder)) {
+        return Err(format!(
+            "{}: problem folder {:?} is not a folder name inside the summary's folder",
+            file.display(),
+            r.folder
+        ));
+    }
     let dir = file.parent().unwrap_or(Path::new(".")).to_path_buf();
     Ok((dir, s))
 }
