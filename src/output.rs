@@ -237,13 +237,14 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
         .file_name()
         .map(|n| n.to_string_lossy().to_string())
         .unwrap_or_default();
-    // `create_new` fails on any existing entry, a link included: try the next number.
+    // `create_new` fails on any existing entry, a link included: try the next number, a while.
+    let mut tries = 0;
     let (tmp, mut f) = loop {
         let n = NEXT_TMP.fetch_add(1, Ordering::Relaxed);
         let tmp: PathBuf = dir.join(format!(".{name}.{}.{n}.tmp", std::process::id()));
         match std::fs::File::create_new(&tmp) {
             Ok(f) => break (tmp, f),
-            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists && tries < 100 => tries += 1,
             Err(e) => return Err(io(e)),
         }
     };

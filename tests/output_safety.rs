@@ -515,3 +515,30 @@ fn baseline_and_warm_start_read_only_inside_their_folders() {
             .unwrap();
     assert_eq!(s["problems"][0]["warm_start"], "applied");
 }
+
+/// A name with markup stays text in `report.html` and in the batch index.
+#[test]
+fn names_are_escaped_in_the_report_and_the_index() {
+    let p = place();
+    let problems = p.cwd.join("problems");
+    std::fs::create_dir_all(&problems).unwrap();
+    let name = r#"<script>alert('x' & "y")</script>"#;
+    std::fs::write(problems.join("p.toml"), renamed(DROP, &format!("{name:?}"))).unwrap();
+    let run = ascent(&["batch", "problems", "--out", "out", "--quiet"], &p.cwd);
+    assert_eq!(run.status.code(), Some(0), "{}", text(&run));
+    let out = p.cwd.join("out");
+    let s: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["problems"][0]["problem"], name);
+    let folder = s["problems"][0]["folder"].as_str().unwrap();
+    assert_safe(folder);
+    let escaped = "&lt;script&gt;alert(&#39;x&#39; &amp; &quot;y&quot;)&lt;/script&gt;";
+    let report = std::fs::read_to_string(out.join(folder).join("report.html")).unwrap();
+    assert!(report.contains(escaped), "report.html");
+    for page in [
+        report,
+        std::fs::read_to_string(out.join("index.html")).unwrap(),
+    ] {
+        assert!(!page.contains("<script"), "unescaped markup");
+    }
+}
