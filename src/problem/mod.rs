@@ -82,6 +82,17 @@ pub struct Problem {
     pub formulation: Option<Formulation>,
 }
 
+impl Problem {
+    /// An error about `key` of this problem's file, placed at its line and column.
+    pub fn error_at(&self, key: &str, message: impl Into<String>) -> ProblemError {
+        let inv = Invalid {
+            key: key.into(),
+            message: message.into(),
+        };
+        errors::place(&self.source, &self.file, inv)
+    }
+}
+
 /// Read, parse and validate a problem file.
 pub fn load(path: &Path) -> Result<Problem, ProblemError> {
     let file = path.display().to_string();
