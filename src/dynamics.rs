@@ -1,22 +1,52 @@
 //! 2-D / 3-DOF point-mass equations of motion (DESIGN.md section 1).
 //!
-//! State `[Vr, Vv, r, nu, m]`: radial and horizontal inertial velocity, radius,
-//! downrange angle, mass.
+//! [`State`]: radial and horizontal inertial velocity, radius, downrange angle, mass.
 
 use crate::atmosphere::{AirState, Atmosphere};
 use crate::earth::{Earth, G0};
-use crate::integrators::System;
+use crate::integrators::{System, Vector};
 use crate::interp::Table1;
 use crate::orbit;
 use crate::steering::{Steering, SteeringInput};
 use crate::vehicle::{Aero, Engine};
 
-pub const VR: usize = 0;
-pub const VV: usize = 1;
-pub const R: usize = 2;
-pub const NU: usize = 3;
-pub const M: usize = 4;
-pub type State = [f64; 5];
+/// The flight state `X = [Vr, Vv, r, nu, m]` of the equations of motion.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct State {
+    /// Radial inertial velocity Vr.
+    pub vr_m_s: f64,
+    /// In-plane horizontal inertial velocity Vv.
+    pub vv_m_s: f64,
+    /// Radius from the earth's centre.
+    pub r_m: f64,
+    /// Downrange (central) angle from the launch point.
+    pub nu_rad: f64,
+    pub mass_kg: f64,
+}
+
+/// Components in the order [Vr, Vv, r, nu, m].
+impl Vector for State {
+    const DIM: usize = 5;
+    fn component(&self, i: usize) -> f64 {
+        match i {
+            0 => self.vr_m_s,
+            1 => self.vv_m_s,
+            2 => self.r_m,
+            3 => self.nu_rad,
+            4 => self.mass_kg,
+            _ => panic!("State has 5 components, asked for component {i}"),
+        }
+    }
+    fn from_fn(mut f: impl FnMut(usize) -> f64) -> Self {
+        State {
+            vr_m_s: f(0),
+            vv_m_s: f(1),
+            r_m: f(2),
+            nu_rad: f(3),
+            mass_kg: f(4),
+        }
+    }
+}
 
 /// The flight plane: launch latitude `lat0` and inertial azimuth `az0` (rad).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -108,7 +138,7 @@ impl Environment {
 
     /// Air-relative velocity: (radial, in-plane horizontal, out-of-plane), DESIGN.md section 1.
     pub fn air_velocity(&self, x: &State, geo: &Geometry, altitude_m: f64) -> (f64, f64, f64) {
-        let w = self.earth.rotation_rad_s * x[R];
+        let w = self.earth.rotation_rad_s * x.r_m;
         // Atmosphere: in-plane omega r cos i, out-of-plane -omega r cos(lat) cos(Az).
         let atm_in = w * self.plane.cos_inclination();
         let atm_out = -w * geo.lat.cos() * geo.cos_az;
@@ -123,7 +153,7 @@ impl Environment {
                 )
             }
         };
-        (x[VR], x[VV] - atm_in - wind_in, -atm_out - wind_out)
+        (x.vr_m_s, x.vv_m_s - atm_in - wind_in, -atm_out - wind_out)
     }
 }
 
@@ -187,12 +217,12 @@ pub struct Point {
 impl Segment<'_> {
     pub fn forces(&self, t: f64, x: &State) -> Forces {
         let env = self.env;
-        let geometry = env.geometry(x[NU]);
-        let altitude_m = env.altitude(x[R], geometry.lat);
+        let geometry = env.geometry(x.nu_rad);
+        let altitude_m = env.altitude(x.r_m, geometry.lat);
         let air = env.atmosphere.at(altitude_m);
         let (ar, ah, ao) = env.air_velocity(x, &geometry, altitude_m);
         let air_speed = (ar * ar + ah * ah + ao * ao).sqrt();
-        let flight_path_angle_rad = x[VR].atan2(x[VV]);
+        let flight_path_angle_rad = x.vr_m_s.atan2(x.vv_m_s);
         // In-plane direction of the air-relative velocity; at rest relative to the air use the inertial one.
         let air_fpa = if ar * ar + ah * ah > 1e-18 {
             ar.atan2(ah)
@@ -201,11 +231,11 @@ impl Segment<'_> {
         };
         let pitch_rad = self.steering.pitch(&SteeringInput {
             elapsed_s: t - self.steering_start_s,
-            nu_rad: x[NU],
+            nu_rad: x.nu_rad,
             flight_path_angle_rad,
             air_flight_path_angle_rad: air_fpa,
             altitude_m,
-            speed_m_s: (x[VR] * x[VR] + x[VV] * x[VV]).sqrt(),
+            speed_m_s: (x.vr_m_s * x.vr_m_s + x.vv_m_s * x.vv_m_s).sqrt(),
         });
         let alpha_rad = wrap_angle(pitch_rad - air_fpa);
         let q_pa = 0.5 * air.density_kg_m3 * air_speed * air_speed;
@@ -215,7 +245,7 @@ impl Segment<'_> {
             0.0
         };
         let (drag_n, lift_n) = match self.aero {
-            Some(aero) if q_pa > 0.0 => aero.forces(q_pa, mach, alpha_rad, x[M]),
+            Some(aero) if q_pa > 0.0 => aero.forces(q_pa, mach, alpha_rad, x.mass_kg),
             _ => (0.0, 0.0),
         };
         let (mut thrust_n, mut mass_flow_kg_s) = (0.0, 0.0);
@@ -239,14 +269,14 @@ impl Segment<'_> {
             mass_flow_kg_s,
             drag_n,
             lift_n,
-            gravity: env.earth.gravity(x[R], geometry.lat),
+            gravity: env.earth.gravity(x.r_m, geometry.lat),
         }
     }
 
     /// Every derived quantity at (t, x).
     pub fn point(&self, t: f64, x: &State) -> Point {
         let f = self.forces(t, x);
-        let orbit = orbit::elements(self.env.earth.mu_m3_s2, x[R], x[VR], x[VV]);
+        let orbit = orbit::elements(self.env.earth.mu_m3_s2, x.r_m, x.vr_m_s, x.vv_m_s);
         // Body-axis specific force: thrust minus the axial part of drag and lift.
         let axial = f.thrust_n - f.drag_n * f.alpha_rad.cos() + f.lift_n * f.alpha_rad.sin();
         Point {
@@ -254,7 +284,7 @@ impl Segment<'_> {
             x: *x,
             f,
             orbit,
-            axial_accel_g: axial / (x[M] * G0),
+            axial_accel_g: axial / (x.mass_kg * G0),
         }
     }
 }
@@ -265,10 +295,10 @@ fn wrap_angle(a: f64) -> f64 {
     a - two_pi * ((a + std::f64::consts::PI) / two_pi).floor()
 }
 
-impl System<5> for Segment<'_> {
+impl System<State> for Segment<'_> {
     fn rhs(&self, t: f64, x: &State) -> State {
         let f = self.forces(t, x);
-        let (l, d, th, m) = (f.lift_n, f.drag_n, f.thrust_n, x[M]);
+        let (l, d, th, m) = (f.lift_n, f.drag_n, f.thrust_n, x.mass_kg);
         let (sg, cg) = f.air_flight_path_angle_rad.sin_cos();
         let (st, ct) = f.pitch_rad.sin_cos();
         let (g_up, g_north) = f.gravity;
@@ -277,16 +307,22 @@ impl System<5> for Segment<'_> {
         let a_h = (-l * sg - d * cg + th * ct) / m + g_north * f.geometry.cos_az;
         if self.env.earth.is_flat() {
             let radius = self.env.earth.reference_radius();
-            return [a_r, a_h, x[VR], x[VV] / radius, -f.mass_flow_kg_s];
+            return State {
+                vr_m_s: a_r,
+                vv_m_s: a_h,
+                r_m: x.vr_m_s,
+                nu_rad: x.vv_m_s / radius,
+                mass_kg: -f.mass_flow_kg_s,
+            };
         }
         // dVr = Vv^2/r - mu/r^2 + ..., dVv = -Vr Vv / r + ... (DESIGN.md section 1).
-        [
-            x[VV] * x[VV] / x[R] + a_r,
-            -x[VR] * x[VV] / x[R] + a_h,
-            x[VR],
-            x[VV] / x[R],
-            -f.mass_flow_kg_s,
-        ]
+        State {
+            vr_m_s: x.vv_m_s * x.vv_m_s / x.r_m + a_r,
+            vv_m_s: -x.vr_m_s * x.vv_m_s / x.r_m + a_h,
+            r_m: x.vr_m_s,
+            nu_rad: x.vv_m_s / x.r_m,
+            mass_kg: -f.mass_flow_kg_s,
+        }
     }
 }
 

@@ -1,17 +1,67 @@
 //! Fixed-step (RK4, Heun) and adaptive (Dormand-Prince 5(4)) ODE integrators with
 //! dense output and zero-crossing events.
 //!
-//! States are `[f64; N]`; nothing is allocated inside the stepping loop (the event
-//! buffers are allocated once per call).
+//! States are any [`Vector`] (`[f64; N]`, the flight state); nothing is allocated inside
+//! the stepping loop (the event buffers are allocated once per call).
 
-/// Right-hand side dx/dt = f(t, x).
-pub trait System<const N: usize> {
-    /// The derivative of the state `x` at time `t`.
-    fn rhs(&self, t: f64, x: &[f64; N]) -> [f64; N];
+/// A state the integrators can step: a fixed number of real components, combined component
+/// by component in index order.
+pub trait Vector: Copy {
+    /// Number of components.
+    const DIM: usize;
+    /// Component `i`, `0 <= i < DIM`.
+    fn component(&self, i: usize) -> f64;
+    /// The vector whose component `i` is `f(i)`, built in index order.
+    fn from_fn(f: impl FnMut(usize) -> f64) -> Self;
+
+    /// `self + h * sum(c_j * k_j)`, per component.
+    fn add_scaled_sum(&self, h: f64, terms: &[(f64, &Self)]) -> Self {
+        Self::from_fn(|i| {
+            self.component(i) + h * terms.iter().map(|(c, k)| c * k.component(i)).sum::<f64>()
+        })
+    }
+
+    /// The vector of zeros.
+    fn zero() -> Self {
+        Self::from_fn(|_| 0.0)
+    }
+
+    /// `self - other`, per component.
+    fn sub(&self, other: &Self) -> Self {
+        Self::from_fn(|i| self.component(i) - other.component(i))
+    }
+
+    /// Every component is finite.
+    fn all_finite(&self) -> bool {
+        (0..Self::DIM).all(|i| self.component(i).is_finite())
+    }
+
+    /// `sum((self_i / scale(i))^2)` over the components.
+    fn scaled_sum_sq(&self, scale: impl Fn(usize) -> f64) -> f64 {
+        (0..Self::DIM)
+            .map(|i| (self.component(i) / scale(i)).powi(2))
+            .sum()
+    }
 }
 
-impl<const N: usize, F: Fn(f64, &[f64; N]) -> [f64; N]> System<N> for F {
-    fn rhs(&self, t: f64, x: &[f64; N]) -> [f64; N] {
+impl<const N: usize> Vector for [f64; N] {
+    const DIM: usize = N;
+    fn component(&self, i: usize) -> f64 {
+        self[i]
+    }
+    fn from_fn(f: impl FnMut(usize) -> f64) -> Self {
+        std::array::from_fn(f)
+    }
+}
+
+/// Right-hand side dx/dt = f(t, x).
+pub trait System<X> {
+    /// The derivative of the state `x` at time `t`.
+    fn rhs(&self, t: f64, x: &X) -> X;
+}
+
+impl<X, F: Fn(f64, &X) -> X> System<X> for F {
+    fn rhs(&self, t: f64, x: &X) -> X {
         self(t, x)
     }
 }
@@ -56,34 +106,34 @@ pub enum Direction {
 }
 
 /// An event fires when g(t, x) crosses zero in `direction` inside a step.
-pub struct Event<'a, const N: usize> {
-    pub g: &'a dyn Fn(f64, &[f64; N]) -> f64,
+pub struct Event<'a, X> {
+    pub g: &'a dyn Fn(f64, &X) -> f64,
     pub direction: Direction,
 }
 
 /// Interpolant of one step.
 #[derive(Debug, Clone, Copy, PartialEq)]
-enum Interp<const N: usize> {
+enum Interp<X> {
     /// Cubic Hermite from the derivatives at both ends.
-    Hermite { f0: [f64; N], f1: [f64; N] },
+    Hermite { f0: X, f1: X },
     /// Hairer's continuous extension of a Dormand-Prince step of length `h` from `t0`.
-    Dopri { h: f64, r: [[f64; N]; 5] },
+    Dopri { h: f64, r: [X; 5] },
 }
 
 /// One accepted step with its interpolant: Hairer's continuous extension for
 /// Dormand-Prince, a cubic Hermite from the end derivatives for fixed-step methods.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Step<const N: usize> {
+pub struct Step<X> {
     pub t0: f64,
-    pub x0: [f64; N],
+    pub x0: X,
     pub t1: f64,
-    pub x1: [f64; N],
-    interp: Interp<N>,
+    pub x1: X,
+    interp: Interp<X>,
 }
 
-impl<const N: usize> Step<N> {
+impl<X: Vector> Step<X> {
     /// The interpolated state at `t`; exact at both ends, extrapolated outside [t0, t1].
-    pub fn state_at(&self, t: f64) -> [f64; N] {
+    pub fn state_at(&self, t: f64) -> X {
         if t == self.t0 {
             return self.x0;
         }
@@ -109,9 +159,9 @@ pub enum Stop {
 
 /// Final time and state of a successful integration.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Outcome<const N: usize> {
+pub struct Outcome<X> {
     pub t: f64,
-    pub x: [f64; N],
+    pub x: X,
     pub stop: Stop,
     /// Accepted steps, including the final shortened one.
     pub steps: usize,
@@ -119,20 +169,20 @@ pub struct Outcome<const N: usize> {
 
 /// Integration failure; every variant but `InvalidSettings` carries the last good time and state.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum IntegrationError<const N: usize> {
+pub enum IntegrationError<X> {
     #[error("non-finite state, derivative or event value in the step after t = {t} s")]
-    NonFinite { t: f64, x: [f64; N] },
+    NonFinite { t: f64, x: X },
     #[error("step size {h} s too small at t = {t} s")]
-    StepSizeTooSmall { t: f64, h: f64, x: [f64; N] },
+    StepSizeTooSmall { t: f64, h: f64, x: X },
     #[error("maximum of {steps} steps reached at t = {t} s")]
-    MaxSteps { t: f64, x: [f64; N], steps: usize },
+    MaxSteps { t: f64, x: X, steps: usize },
     #[error("invalid settings: {0}")]
     InvalidSettings(String),
 }
 
-impl<const N: usize> IntegrationError<N> {
+impl<X: Copy> IntegrationError<X> {
     /// The last good time and state, if any integration happened.
-    pub fn last_good(&self) -> Option<(f64, [f64; N])> {
+    pub fn last_good(&self) -> Option<(f64, X)> {
         match self {
             Self::NonFinite { t, x }
             | Self::StepSizeTooSmall { t, x, .. }
@@ -156,15 +206,15 @@ impl<const N: usize> IntegrationError<N> {
 ///   at an event's time and state does not fire it again.
 /// * `on_step` is called for every accepted step, including the last (shortened) one that
 ///   ends exactly at the event or at t_end.
-pub fn integrate<const N: usize, S: System<N>>(
+pub fn integrate<X: Vector, S: System<X>>(
     sys: &S,
     t0: f64,
-    x0: &[f64; N],
+    x0: &X,
     t_end: f64,
     settings: &Settings,
-    events: &[Event<'_, N>],
-    on_step: &mut dyn FnMut(&Step<N>),
-) -> Result<Outcome<N>, IntegrationError<N>> {
+    events: &[Event<'_, X>],
+    on_step: &mut dyn FnMut(&Step<X>),
+) -> Result<Outcome<X>, IntegrationError<X>> {
     validate(t0, x0, t_end, settings).map_err(IntegrationError::InvalidSettings)?;
     if t_end == t0 {
         return Ok(Outcome {
@@ -199,19 +249,14 @@ pub fn integrate<const N: usize, S: System<N>>(
 }
 
 /// Checks the inputs.
-fn validate<const N: usize>(
-    t0: f64,
-    x0: &[f64; N],
-    t_end: f64,
-    s: &Settings,
-) -> Result<(), String> {
+fn validate<X: Vector>(t0: f64, x0: &X, t_end: f64, s: &Settings) -> Result<(), String> {
     let positive = |v: f64| v > 0.0 && v.is_finite();
     if !(t0.is_finite() && t_end.is_finite() && t_end >= t0) {
         return Err(format!(
             "need finite t0 <= t_end, got t0 = {t0}, t_end = {t_end}"
         ));
     }
-    if !all_finite(x0) {
+    if !x0.all_finite() {
         return Err("initial state is not finite".into());
     }
     if !positive(s.event_time_tol_s) {
@@ -241,32 +286,15 @@ fn validate<const N: usize>(
 
 /// Start, end and step budget of one integration.
 #[derive(Clone, Copy)]
-struct Run<'x, const N: usize> {
+struct Run<'x, X> {
     t0: f64,
-    x0: &'x [f64; N],
+    x0: &'x X,
     t_end: f64,
     max_steps: usize,
 }
 
-fn all_finite<const N: usize>(x: &[f64; N]) -> bool {
-    x.iter().all(|v| v.is_finite())
-}
-
-/// x + h * sum(c_j * k_j).
-fn stage<const N: usize>(x: &[f64; N], h: f64, terms: &[(f64, &[f64; N])]) -> [f64; N] {
-    std::array::from_fn(|i| x[i] + h * terms.iter().map(|(c, k)| c * k[i]).sum::<f64>())
-}
-
 /// Cubic Hermite interpolation between (t0, x0, f0) and (t1, x1, f1).
-fn hermite<const N: usize>(
-    t0: f64,
-    x0: &[f64; N],
-    f0: &[f64; N],
-    t1: f64,
-    x1: &[f64; N],
-    f1: &[f64; N],
-    t: f64,
-) -> [f64; N] {
+fn hermite<X: Vector>(t0: f64, x0: &X, f0: &X, t1: f64, x1: &X, f1: &X, t: f64) -> X {
     let h = t1 - t0;
     let s = (t - t0) / h;
     let (h00, h10) = (
@@ -274,7 +302,12 @@ fn hermite<const N: usize>(
         s * (1.0 - s) * (1.0 - s),
     );
     let (h01, h11) = (s * s * (3.0 - 2.0 * s), s * s * (s - 1.0));
-    std::array::from_fn(|i| h00 * x0[i] + h10 * h * f0[i] + h01 * x1[i] + h11 * h * f1[i])
+    X::from_fn(|i| {
+        h00 * x0.component(i)
+            + h10 * h * f0.component(i)
+            + h01 * x1.component(i)
+            + h11 * h * f1.component(i)
+    })
 }
 
 // ---------------------------------------------------------------------------
@@ -289,14 +322,7 @@ enum Fixed {
 
 impl Fixed {
     /// One step of length `h` from (t, x), given k1 = f(t, x).
-    fn step<const N: usize, S: System<N>>(
-        self,
-        sys: &S,
-        t: f64,
-        x: &[f64; N],
-        k1: &[f64; N],
-        h: f64,
-    ) -> [f64; N] {
+    fn step<X: Vector, S: System<X>>(self, sys: &S, t: f64, x: &X, k1: &X, h: f64) -> X {
         match self {
             Self::Rk4 => rk4_step(sys, t, x, k1, h),
             Self::Heun => heun_step(sys, t, x, k1, h),
@@ -305,18 +331,11 @@ impl Fixed {
 }
 
 // Kutta 1901, the classical 4th-order method; Hairer, Norsett & Wanner, Solving ODEs I, Sec. II.1.
-fn rk4_step<const N: usize, S: System<N>>(
-    sys: &S,
-    t: f64,
-    x: &[f64; N],
-    k1: &[f64; N],
-    h: f64,
-) -> [f64; N] {
-    let k2 = sys.rhs(t + 0.5 * h, &stage(x, 0.5 * h, &[(1.0, k1)]));
-    let k3 = sys.rhs(t + 0.5 * h, &stage(x, 0.5 * h, &[(1.0, &k2)]));
-    let k4 = sys.rhs(t + h, &stage(x, h, &[(1.0, &k3)]));
-    stage(
-        x,
+fn rk4_step<X: Vector, S: System<X>>(sys: &S, t: f64, x: &X, k1: &X, h: f64) -> X {
+    let k2 = sys.rhs(t + 0.5 * h, &x.add_scaled_sum(0.5 * h, &[(1.0, k1)]));
+    let k3 = sys.rhs(t + 0.5 * h, &x.add_scaled_sum(0.5 * h, &[(1.0, &k2)]));
+    let k4 = sys.rhs(t + h, &x.add_scaled_sum(h, &[(1.0, &k3)]));
+    x.add_scaled_sum(
         h,
         &[
             (1.0 / 6.0, k1),
@@ -328,15 +347,9 @@ fn rk4_step<const N: usize, S: System<N>>(
 }
 
 // Heun 1900, explicit trapezoidal rule; Hairer, Norsett & Wanner, Solving ODEs I, Sec. II.1.
-fn heun_step<const N: usize, S: System<N>>(
-    sys: &S,
-    t: f64,
-    x: &[f64; N],
-    k1: &[f64; N],
-    h: f64,
-) -> [f64; N] {
-    let k2 = sys.rhs(t + h, &stage(x, h, &[(1.0, k1)]));
-    stage(x, h, &[(0.5, k1), (0.5, &k2)])
+fn heun_step<X: Vector, S: System<X>>(sys: &S, t: f64, x: &X, k1: &X, h: f64) -> X {
+    let k2 = sys.rhs(t + h, &x.add_scaled_sum(h, &[(1.0, k1)]));
+    x.add_scaled_sum(h, &[(0.5, k1), (0.5, &k2)])
 }
 
 /// Number of grid steps over `span`; a remainder below 1e-9*h is merged into the last step.
@@ -350,18 +363,18 @@ fn fixed_step_count(span: f64, h: f64) -> usize {
     (n as usize).max(1)
 }
 
-fn fixed<const N: usize, S: System<N>>(
+fn fixed<X: Vector, S: System<X>>(
     sys: &S,
     scheme: Fixed,
     h: f64,
-    run: Run<'_, N>,
-    scan: &mut EventScan<'_, '_, N>,
-    on_step: &mut dyn FnMut(&Step<N>),
-) -> Result<Outcome<N>, IntegrationError<N>> {
+    run: Run<'_, X>,
+    scan: &mut EventScan<'_, '_, X>,
+    on_step: &mut dyn FnMut(&Step<X>),
+) -> Result<Outcome<X>, IntegrationError<X>> {
     let n = fixed_step_count(run.t_end - run.t0, h);
     let (mut t, mut x) = (run.t0, *run.x0);
     let mut k1 = sys.rhs(t, &x);
-    if !all_finite(&k1) {
+    if !k1.all_finite() {
         return Err(IntegrationError::NonFinite { t, x });
     }
     for k in 0..n {
@@ -376,14 +389,14 @@ fn fixed<const N: usize, S: System<N>>(
         let non_finite = || IntegrationError::NonFinite { t, x };
         let x1 = scheme.step(sys, t, &x, &k1, t1 - t);
         let f1 = sys.rhs(t1, &x1);
-        if !all_finite(&x1) || !all_finite(&f1) {
+        if !x1.all_finite() || !f1.all_finite() {
             return Err(non_finite());
         }
         let restep = |te: f64| scheme.step(sys, t, &x, &k1, te - t);
         if let Some((index, te)) = scan.scan(t, t1, &x1, restep).map_err(|_| non_finite())? {
             let xe = restep(te);
             let fe = sys.rhs(te, &xe);
-            if !all_finite(&fe) {
+            if !fe.all_finite() {
                 return Err(non_finite());
             }
             let interp = Interp::Hermite { f0: k1, f1: fe };
@@ -477,44 +490,41 @@ struct Tol {
 }
 
 /// A trial step: stages k1..k7 (k7 = f(t + h, x1)), the new state and the scaled error norm.
-struct Trial<const N: usize> {
-    k: [[f64; N]; 7],
-    x1: [f64; N],
+struct Trial<X> {
+    k: [X; 7],
+    x1: X,
     err: f64,
 }
 
-fn dopri_trial<const N: usize, S: System<N>>(
+fn dopri_trial<X: Vector, S: System<X>>(
     sys: &S,
     t: f64,
-    x: &[f64; N],
-    k1: &[f64; N],
+    x: &X,
+    k1: &X,
     h: f64,
     tol: Tol,
-) -> Trial<N> {
-    let k2 = sys.rhs(t + C2 * h, &stage(x, h, &[(A21, k1)]));
-    let k3 = sys.rhs(t + C3 * h, &stage(x, h, &[(A31, k1), (A32, &k2)]));
+) -> Trial<X> {
+    let k2 = sys.rhs(t + C2 * h, &x.add_scaled_sum(h, &[(A21, k1)]));
+    let k3 = sys.rhs(t + C3 * h, &x.add_scaled_sum(h, &[(A31, k1), (A32, &k2)]));
     let k4 = sys.rhs(
         t + C4 * h,
-        &stage(x, h, &[(A41, k1), (A42, &k2), (A43, &k3)]),
+        &x.add_scaled_sum(h, &[(A41, k1), (A42, &k2), (A43, &k3)]),
     );
     let k5 = sys.rhs(
         t + C5 * h,
-        &stage(x, h, &[(A51, k1), (A52, &k2), (A53, &k3), (A54, &k4)]),
+        &x.add_scaled_sum(h, &[(A51, k1), (A52, &k2), (A53, &k3), (A54, &k4)]),
     );
-    let x6 = stage(
-        x,
+    let x6 = x.add_scaled_sum(
         h,
         &[(A61, k1), (A62, &k2), (A63, &k3), (A64, &k4), (A65, &k5)],
     );
     let k6 = sys.rhs(t + h, &x6);
-    let x1 = stage(
-        x,
+    let x1 = x.add_scaled_sum(
         h,
         &[(A71, k1), (A73, &k3), (A74, &k4), (A75, &k5), (A76, &k6)],
     );
     let k7 = sys.rhs(t + h, &x1);
-    let e = stage(
-        &[0.0; N],
+    let e = X::zero().add_scaled_sum(
         h,
         &[
             (E1, k1),
@@ -525,10 +535,9 @@ fn dopri_trial<const N: usize, S: System<N>>(
             (E7, &k7),
         ],
     );
-    let sum: f64 = (0..N)
-        .map(|i| (e[i] / (tol.abs + tol.rel * x[i].abs().max(x1[i].abs()))).powi(2))
-        .sum();
-    let err = (sum / N as f64).sqrt();
+    let sum =
+        e.scaled_sum_sq(|i| tol.abs + tol.rel * x.component(i).abs().max(x1.component(i).abs()));
+    let err = (sum / X::DIM as f64).sqrt();
     Trial {
         k: [*k1, k2, k3, k4, k5, k6, k7],
         x1,
@@ -537,13 +546,12 @@ fn dopri_trial<const N: usize, S: System<N>>(
 }
 
 /// Coefficients of the continuous extension of an accepted step.
-fn dopri_dense<const N: usize>(x0: &[f64; N], tr: &Trial<N>, h: f64) -> [[f64; N]; 5] {
+fn dopri_dense<X: Vector>(x0: &X, tr: &Trial<X>, h: f64) -> [X; 5] {
     let k = &tr.k;
-    let dx: [f64; N] = std::array::from_fn(|i| tr.x1[i] - x0[i]);
-    let bspl: [f64; N] = std::array::from_fn(|i| h * k[0][i] - dx[i]);
-    let r4 = std::array::from_fn(|i| dx[i] - h * k[6][i] - bspl[i]);
-    let r5 = stage(
-        &[0.0; N],
+    let dx = tr.x1.sub(x0);
+    let bspl = X::from_fn(|i| h * k[0].component(i) - dx.component(i));
+    let r4 = X::from_fn(|i| dx.component(i) - h * k[6].component(i) - bspl.component(i));
+    let r5 = X::zero().add_scaled_sum(
         h,
         &[
             (D1, &k[0]),
@@ -558,37 +566,34 @@ fn dopri_dense<const N: usize>(x0: &[f64; N], tr: &Trial<N>, h: f64) -> [[f64; N
 }
 
 /// Evaluates the continuous extension at fraction `theta` of the step.
-fn dopri_dense_eval<const N: usize>(r: &[[f64; N]; 5], theta: f64) -> [f64; N] {
+fn dopri_dense_eval<X: Vector>(r: &[X; 5], theta: f64) -> X {
     let theta1 = 1.0 - theta;
-    std::array::from_fn(|i| {
-        r[0][i] + theta * (r[1][i] + theta1 * (r[2][i] + theta * (r[3][i] + theta1 * r[4][i])))
+    let c = |j: usize, i: usize| r[j].component(i);
+    X::from_fn(|i| {
+        c(0, i) + theta * (c(1, i) + theta1 * (c(2, i) + theta * (c(3, i) + theta1 * c(4, i))))
     })
 }
 
 // Starting step size, Hairer, Norsett & Wanner, Solving ODEs I, Sec. II.4 (DOPRI5's HINIT), order 5.
-fn initial_step<const N: usize, S: System<N>>(
+fn initial_step<X: Vector, S: System<X>>(
     sys: &S,
     t: f64,
-    x: &[f64; N],
-    f0: &[f64; N],
+    x: &X,
+    f0: &X,
     tol: Tol,
     h_max: f64,
 ) -> f64 {
-    let sk = |i: usize| tol.abs + tol.rel * x[i].abs();
-    let dnf: f64 = (0..N).map(|i| (f0[i] / sk(i)).powi(2)).sum();
-    let dny: f64 = (0..N).map(|i| (x[i] / sk(i)).powi(2)).sum();
+    let sk = |i: usize| tol.abs + tol.rel * x.component(i).abs();
+    let dnf = f0.scaled_sum_sq(sk);
+    let dny = x.scaled_sum_sq(sk);
     let h0 = if dnf <= 1e-10 || dny <= 1e-10 {
         1e-6
     } else {
         (dny / dnf).sqrt() * 0.01
     };
     let h0 = h0.min(h_max);
-    let f1 = sys.rhs(t + h0, &stage(x, h0, &[(1.0, f0)]));
-    let der2 = (0..N)
-        .map(|i| ((f1[i] - f0[i]) / sk(i)).powi(2))
-        .sum::<f64>()
-        .sqrt()
-        / h0;
+    let f1 = sys.rhs(t + h0, &x.add_scaled_sum(h0, &[(1.0, f0)]));
+    let der2 = f1.sub(f0).scaled_sum_sq(sk).sqrt() / h0;
     let der12 = der2.max(dnf.sqrt());
     let h1 = if der12 <= 1e-15 {
         (h0 * 1e-3).max(1e-6)
@@ -598,17 +603,17 @@ fn initial_step<const N: usize, S: System<N>>(
     (100.0 * h0).min(h1).min(h_max)
 }
 
-fn dopri<const N: usize, S: System<N>>(
+fn dopri<X: Vector, S: System<X>>(
     sys: &S,
     tol: Tol,
     h_max: f64,
-    run: Run<'_, N>,
-    scan: &mut EventScan<'_, '_, N>,
-    on_step: &mut dyn FnMut(&Step<N>),
-) -> Result<Outcome<N>, IntegrationError<N>> {
+    run: Run<'_, X>,
+    scan: &mut EventScan<'_, '_, X>,
+    on_step: &mut dyn FnMut(&Step<X>),
+) -> Result<Outcome<X>, IntegrationError<X>> {
     let (mut t, mut x) = (run.t0, *run.x0);
     let mut k1 = sys.rhs(t, &x);
-    if !all_finite(&k1) {
+    if !k1.all_finite() {
         return Err(IntegrationError::NonFinite { t, x });
     }
     let mut h = initial_step(sys, t, &x, &k1, tol, h_max.min(run.t_end - t));
@@ -627,7 +632,7 @@ fn dopri<const N: usize, S: System<N>>(
         }
         let trial = dopri_trial(sys, t, &x, &k1, h, tol);
         let non_finite = || IntegrationError::NonFinite { t, x };
-        if !all_finite(&trial.x1) || !all_finite(&trial.k[6]) || !trial.err.is_finite() {
+        if !trial.x1.all_finite() || !trial.k[6].all_finite() || !trial.err.is_finite() {
             return Err(non_finite());
         }
         let fac11 = trial.err.powf(EXPO1);
@@ -699,10 +704,10 @@ fn crosses(direction: Direction, g0: f64, g1: f64) -> bool {
     }
 }
 
-fn eval_events<const N: usize>(
-    events: &[Event<'_, N>],
+fn eval_events<X: Vector>(
+    events: &[Event<'_, X>],
     t: f64,
-    x: &[f64; N],
+    x: &X,
     out: &mut [f64],
 ) -> Result<(), NotFinite> {
     for (o, ev) in out.iter_mut().zip(events) {
@@ -715,16 +720,16 @@ fn eval_events<const N: usize>(
 }
 
 /// Event values carried from step to step, and the dead time after the start.
-struct EventScan<'e, 'a, const N: usize> {
-    events: &'e [Event<'a, N>],
+struct EventScan<'e, 'a, X> {
+    events: &'e [Event<'a, X>],
     tol: f64,
     dead_until: f64,
     g_left: Vec<f64>,
     g_right: Vec<f64>,
 }
 
-impl<'e, 'a, const N: usize> EventScan<'e, 'a, N> {
-    fn new(events: &'e [Event<'a, N>], t0: f64, tol: f64) -> Self {
+impl<'e, 'a, X: Vector> EventScan<'e, 'a, X> {
+    fn new(events: &'e [Event<'a, X>], t0: f64, tol: f64) -> Self {
         let g = vec![0.0; events.len()];
         Self {
             events,
@@ -741,8 +746,8 @@ impl<'e, 'a, const N: usize> EventScan<'e, 'a, N> {
         &mut self,
         t0: f64,
         t1: f64,
-        x1: &[f64; N],
-        state: impl Fn(f64) -> [f64; N],
+        x1: &X,
+        state: impl Fn(f64) -> X,
     ) -> Result<Option<(usize, f64)>, NotFinite> {
         if self.events.is_empty() {
             return Ok(None);
@@ -771,14 +776,14 @@ impl<'e, 'a, const N: usize> EventScan<'e, 'a, N> {
 }
 
 /// Locates every event that fires between (tl, gl) and (t1, gr); returns the earliest.
-fn earliest_event<const N: usize>(
-    events: &[Event<'_, N>],
+fn earliest_event<X: Vector>(
+    events: &[Event<'_, X>],
     tl: f64,
     gl: &[f64],
     t1: f64,
     gr: &[f64],
     tol: f64,
-    state: &impl Fn(f64) -> [f64; N],
+    state: &impl Fn(f64) -> X,
 ) -> Result<Option<(usize, f64)>, NotFinite> {
     let mut best: Option<(usize, f64)> = None;
     for (i, ev) in events.iter().enumerate() {

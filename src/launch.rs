@@ -18,13 +18,25 @@ pub fn earth_relative_state(
     let r = earth.surface_radius(latitude_rad) + altitude_m;
     let boost = earth.rotation_rad_s * r * latitude_rad.cos() * azimuth_rad.sin();
     let (s, c) = flight_path_angle_rad.sin_cos();
-    [speed_m_s * s, speed_m_s * c + boost, r, 0.0, mass_kg]
+    State {
+        vr_m_s: speed_m_s * s,
+        vv_m_s: speed_m_s * c + boost,
+        r_m: r,
+        nu_rad: 0.0,
+        mass_kg,
+    }
 }
 
 /// State on the orbit (a, e) at true anomaly f; downrange is measured from here.
 pub fn orbit_state(earth: &Earth, a_m: f64, e: f64, true_anomaly_rad: f64, mass_kg: f64) -> State {
     let (r, vr, vv) = orbit::state_from_elements(earth.mu_m3_s2, a_m, e, true_anomaly_rad);
-    [vr, vv, r, 0.0, mass_kg]
+    State {
+        vr_m_s: vr,
+        vv_m_s: vv,
+        r_m: r,
+        nu_rad: 0.0,
+        mass_kg,
+    }
 }
 
 #[cfg(test)]
@@ -56,11 +68,11 @@ mod tests {
             85f64.to_radians(),
             1.0,
         );
-        let v_earth = x[1] - 15.0 * 85f64.to_radians().cos();
+        let v_earth = x.vv_m_s - 15.0 * 85f64.to_radians().cos();
         assert!((v_earth - 366.11).abs() < 0.005);
-        let gamma = x[0].atan2(x[1]).to_degrees();
+        let gamma = x.vr_m_s.atan2(x.vv_m_s).to_degrees();
         assert!((gamma - 2.329).abs() < 0.0005);
-        let el = orbit::elements(earth.mu_m3_s2, x[2], x[0], x[1]);
+        let el = orbit::elements(earth.mu_m3_s2, x.r_m, x.vr_m_s, x.vv_m_s);
         // The seed rounds its inputs to 5 digits (14.942, 367.42 m/s), so a and e agree to about that.
         assert!((el.a_m / 1e3 - 3189.056).abs() < 0.05);
         assert!((el.e - 0.9978422).abs() < 2e-6);

@@ -1,6 +1,6 @@
 //! The mission sequence: phases started by events, their actions, and the flight runner.
 
-use crate::dynamics::{Burning, Environment, Point, Segment, State, M, NU, R};
+use crate::dynamics::{Burning, Environment, Point, Segment, State};
 use crate::integrators::{self, Direction, Event, IntegrationError, Settings, Stop};
 use crate::quantity::Quantity;
 use crate::steering::Steering;
@@ -323,7 +323,7 @@ impl<'m> Runner<'m> {
     fn record(&mut self, p: Point) {
         let dr = match (self.flight.records.last(), self.flight.downrange_m.last()) {
             (Some(prev), Some(&d)) => {
-                d + 0.5 * (prev.point.x[R] + p.x[R]) * (p.x[NU] - prev.point.x[NU])
+                d + 0.5 * (prev.point.x.r_m + p.x.r_m) * (p.x.nu_rad - prev.point.x.nu_rad)
             }
             _ => 0.0,
         };
@@ -364,14 +364,14 @@ impl<'m> Runner<'m> {
             let stage = &m.vehicle.stages[k];
             let s = &mut self.s.stages[k];
             if s.attached {
-                self.s.x[M] -= stage.dry_mass_kg + (stage.propellant_mass_kg - s.used_kg);
+                self.s.x.mass_kg -= stage.dry_mass_kg + (stage.propellant_mass_kg - s.used_kg);
                 s.attached = false;
                 s.burning = false;
             }
         }
         for &k in &a.jettison_masses {
             if std::mem::replace(&mut self.s.masses_attached[k], false) {
-                self.s.x[M] -= m.vehicle.jettisonables[k].mass_kg;
+                self.s.x.mass_kg -= m.vehicle.jettisonables[k].mass_kg;
             }
         }
         for &k in &a.cutoff {
@@ -669,9 +669,9 @@ impl<'m> Runner<'m> {
         let env = &m.env;
         let x0 = self.s.x;
         let (s_el, c_el) = rail.elevation_rad.sin_cos();
-        let geo = env.geometry(x0[NU]);
-        let h0 = env.altitude(x0[R], geo.lat);
-        let g = -env.earth.gravity(x0[R], geo.lat).0;
+        let geo = env.geometry(x0.nu_rad);
+        let h0 = env.altitude(x0.r_m, geo.lat);
+        let g = -env.earth.gravity(x0.r_m, geo.lat).0;
         // Rail state: [speed along the rail, distance along it, mass].
         let rhs = |t: f64, y: &[f64; 3]| -> [f64; 3] {
             let h = h0 + y[1] * s_el;
@@ -697,7 +697,7 @@ impl<'m> Runner<'m> {
         let out = integrators::integrate(
             &rhs,
             0.0,
-            &[0.0, 0.0, x0[M]],
+            &[0.0, 0.0, x0.mass_kg],
             m.max_time_s,
             &self.s.settings,
             &events,
@@ -714,20 +714,20 @@ impl<'m> Runner<'m> {
             ));
         }
         let [v, _, mass] = out.x;
-        let r = x0[R] + rail.length_m * s_el;
+        let r = x0.r_m + rail.length_m * s_el;
         // Rail exit state (seed 001, corrected as in DESIGN.md): Vr = V sin g, Vv = V cos g, nu = l cos g / r.
         let nu = if env.earth.is_flat() {
             rail.length_m * c_el / env.earth.reference_radius()
         } else {
             rail.length_m * c_el / r
         };
-        self.s.x = [
-            v * s_el,
-            v * c_el + env.earth.rotation_rad_s * r * env.plane.cos_inclination(),
-            r,
-            x0[NU] + nu,
-            mass,
-        ];
+        self.s.x = State {
+            vr_m_s: v * s_el,
+            vv_m_s: v * c_el + env.earth.rotation_rad_s * r * env.plane.cos_inclination(),
+            r_m: r,
+            nu_rad: x0.nu_rad + nu,
+            mass_kg: mass,
+        };
         let dt = out.t;
         self.s.t = dt;
         for (k, s) in self.s.stages.iter_mut().enumerate() {

@@ -1,6 +1,6 @@
 //! Result files: `summary.json` and `trajectory.csv`, written atomically.
 
-use crate::dynamics::{Point, NU};
+use crate::dynamics::Point;
 use crate::mission::{Flight, Mission};
 use crate::quantity::Quantity;
 use serde::Serialize;
@@ -64,13 +64,13 @@ pub fn ground_downrange_m(m: &Mission, p: &Point) -> f64 {
     let earth = &m.env.earth;
     let surface = earth.surface_radius(p.f.geometry.lat);
     if earth.is_flat() {
-        return earth.reference_radius() * p.x[NU];
+        return earth.reference_radius() * p.x.nu_rad;
     }
     let (lat0, az0) = (m.env.plane.lat0, m.env.plane.az0);
     // Launch frame: r0 = (cos lat0, 0, sin lat0), h0 = cos(Az0) north + sin(Az0) east.
     let r0 = [lat0.cos(), 0.0, lat0.sin()];
     let h0 = [-az0.cos() * lat0.sin(), az0.sin(), az0.cos() * lat0.cos()];
-    let (sn, cn) = p.x[NU].sin_cos();
+    let (sn, cn) = p.x.nu_rad.sin_cos();
     let u: Vec<f64> = (0..3).map(|i| cn * r0[i] + sn * h0[i]).collect();
     let (sw, cw) = (earth.rotation_rad_s * p.t).sin_cos();
     let site = [cw * r0[0] - sw * r0[1], sw * r0[0] + cw * r0[1], r0[2]];

@@ -1259,7 +1259,7 @@ impl LaunchConfig {
         &self,
         earth: &Earth,
         mass_kg: f64,
-    ) -> Result<(Plane, [f64; 5], Option<Rail>, f64), Invalid> {
+    ) -> Result<(Plane, crate::dynamics::State, Option<Rail>, f64), Invalid> {
         let lat_az = |lat: f64, az: f64| -> Result<Plane, Invalid> {
             finite("launch.latitude_deg", lat)?;
             finite("launch.azimuth_deg", az)?;

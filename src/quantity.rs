@@ -1,6 +1,6 @@
 //! Named flight quantities: what events, constraints and outputs refer to.
 
-use crate::dynamics::{Point, M, NU, R, VR, VV};
+use crate::dynamics::Point;
 
 macro_rules! quantities {
     ($($variant:ident => $name:literal),* $(,)?) => {
@@ -60,11 +60,11 @@ impl Quantity {
         match self {
             Quantity::Time => p.t,
             Quantity::Altitude => f.altitude_m,
-            Quantity::Radius => p.x[R],
-            Quantity::DownrangeAngle => p.x[NU].to_degrees(),
-            Quantity::Vr => p.x[VR],
-            Quantity::Vv => p.x[VV],
-            Quantity::Speed => p.x[VR].hypot(p.x[VV]),
+            Quantity::Radius => p.x.r_m,
+            Quantity::DownrangeAngle => p.x.nu_rad.to_degrees(),
+            Quantity::Vr => p.x.vr_m_s,
+            Quantity::Vv => p.x.vv_m_s,
+            Quantity::Speed => p.x.vr_m_s.hypot(p.x.vv_m_s),
             Quantity::AirSpeed => f.air_speed_m_s,
             Quantity::FlightPathAngle => f.flight_path_angle_rad.to_degrees(),
             Quantity::AirFlightPathAngle => f.air_flight_path_angle_rad.to_degrees(),
@@ -73,7 +73,7 @@ impl Quantity {
             Quantity::Mach => f.mach,
             Quantity::DynamicPressure => f.q_pa,
             Quantity::QAlpha => f.q_pa * f.alpha_rad.to_degrees().abs(),
-            Quantity::Mass => p.x[M],
+            Quantity::Mass => p.x.mass_kg,
             Quantity::Thrust => f.thrust_n,
             Quantity::Drag => f.drag_n,
             Quantity::Lift => f.lift_n,

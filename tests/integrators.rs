@@ -66,13 +66,13 @@ fn dopri(rel_tol: f64) -> Method {
     }
 }
 
-fn run<const N: usize, S: System<N>>(
+fn run<const N: usize, S: System<[f64; N]>>(
     sys: &S,
     x0: &[f64; N],
     t_end: f64,
     s: &Settings,
-    events: &[Event<'_, N>],
-) -> Outcome<N> {
+    events: &[Event<'_, [f64; N]>],
+) -> Outcome<[f64; N]> {
     integrate(sys, 0.0, x0, t_end, s, events, &mut |_| {}).expect("integration failed")
 }
 
@@ -110,7 +110,7 @@ fn dopri_kepler_ten_revolutions_conserves_energy_and_momentum() {
     let energy = -MU / (2.0 * A);
     let h_mom = (MU * A * (1.0 - ECC * ECC)).sqrt();
     let mut worst = (0.0_f64, 0.0_f64);
-    let mut check = |s: &Step<4>| {
+    let mut check = |s: &Step<[f64; 4]>| {
         let x = &s.x1;
         let e = 0.5 * (x[2] * x[2] + x[3] * x[3]) - MU / x[0].hypot(x[1]);
         let h = x[0] * x[3] - x[1] * x[2];
@@ -174,7 +174,7 @@ fn trapezoidal_error_falls_fourfold_per_halving() {
 // 3. Apogee location
 // ---------------------------------------------------------------------------
 
-fn apogee_event(g: &dyn Fn(f64, &[f64; 4]) -> f64) -> [Event<'_, 4>; 1] {
+fn apogee_event(g: &dyn Fn(f64, &[f64; 4]) -> f64) -> [Event<'_, [f64; 4]>; 1] {
     [Event {
         g,
         direction: Direction::Falling,
@@ -362,10 +362,10 @@ fn last_step_ends_exactly_at_event() {
         Method::Rk4 { step_s: 10.0 },
         Method::Trapezoidal { step_s: 1.0 },
     ] {
-        let mut last: Option<Step<4>> = None;
+        let mut last: Option<Step<[f64; 4]>> = None;
         let mut prev_t1 = 0.0;
         let mut contiguous = true;
-        let mut record = |s: &Step<4>| {
+        let mut record = |s: &Step<[f64; 4]>| {
             contiguous &= s.t0 == prev_t1;
             prev_t1 = s.t1;
             last = Some(*s);
@@ -398,7 +398,7 @@ fn fixed_step_event_state_is_one_method_step_from_the_grid() {
         (Method::Trapezoidal { step_s: 2.0 }, 2.0, manual_heun),
     ];
     for (method, h, manual) in cases {
-        let mut last: Option<Step<4>> = None;
+        let mut last: Option<Step<[f64; 4]>> = None;
         let s = settings(method);
         let out = integrate(
             &kepler,
@@ -435,7 +435,7 @@ fn fixed_grid_shortens_last_step_and_merges_slivers() {
     assert_eq!(ends(1e-12), vec![1e-12]);
 }
 
-fn run_collect(sys: &impl System<1>, t_end: f64, ends: &mut Vec<f64>) {
+fn run_collect(sys: &impl System<[f64; 1]>, t_end: f64, ends: &mut Vec<f64>) {
     let s = settings(Method::Rk4 { step_s: 1.0 });
     integrate(sys, 0.0, &[1.0], t_end, &s, &[], &mut |st| ends.push(st.t1)).unwrap();
 }

@@ -5,7 +5,6 @@
 //! problem files' own masses (bookkeeping identities); none comes from a run of our code.
 
 use ascent::atmosphere::us1976;
-use ascent::dynamics::{M, NU, R, VR, VV};
 use ascent::mission::{fly, Flight, Status};
 use ascent::problem::{load, parse, Problem};
 use std::path::Path;
@@ -56,13 +55,13 @@ fn relative(got: f64, want: f64) -> f64 {
 
 /// Table 6.1 burnout state in the launch-centred inertial axes of seed 004: X along the launch
 /// vertical minus the launch radius, Z downrange (negative), u, w the velocity along them.
-fn launch_axes(x: &[f64; 5], r0: f64) -> (f64, f64, f64, f64) {
-    let (s, c) = x[NU].sin_cos();
+fn launch_axes(x: &ascent::dynamics::State, r0: f64) -> (f64, f64, f64, f64) {
+    let (s, c) = x.nu_rad.sin_cos();
     (
-        x[R] * c - r0,
-        -x[R] * s,
-        x[VR] * c - x[VV] * s,
-        -(x[VR] * s + x[VV] * c),
+        x.r_m * c - r0,
+        -x.r_m * s,
+        x.vr_m_s * c - x.vv_m_s * s,
+        -(x.vr_m_s * s + x.vv_m_s * c),
     )
 }
 
@@ -79,7 +78,7 @@ fn minuteman_masses_and_burnout_time() {
         "{}",
         m.vehicle.initial_mass()
     );
-    assert!((m.initial_state[M] - liftoff).abs() < 1e-3);
+    assert!((m.initial_state.mass_kg - liftoff).abs() < 1e-3);
     let flight = fly(m);
     assert_eq!(flight.status, Status::Completed, "{}", flight.reason);
     // Burn time 61 s (seed 004 `burnt`): the derived Isp makes propellant / mdot exactly 61 s;
@@ -91,12 +90,13 @@ fn minuteman_masses_and_burnout_time() {
     // 937.7137 slug; exact bookkeeping up to the file's 1e-6 kg rounding.
     let last = flight.last().unwrap().point;
     assert!(
-        (last.x[M] - (liftoff - propellant)).abs() < 1e-3,
+        (last.x.mass_kg - (liftoff - propellant)).abs() < 1e-3,
         "burnout mass {}",
-        last.x[M]
+        last.x.mass_kg
     );
     assert!(
-        (last.x[M] - (m.vehicle.initial_mass() - m.vehicle.stages[0].propellant_mass_kg)).abs()
+        (last.x.mass_kg - (m.vehicle.initial_mass() - m.vehicle.stages[0].propellant_mass_kg))
+            .abs()
             < 1e-6
     );
 }
@@ -125,7 +125,7 @@ fn minuteman_masses_and_burnout_time() {
 #[test]
 fn minuteman_burnout_vs_table_6_1() {
     let p = problem("minuteman3_stage1.toml");
-    let r0 = p.mission.initial_state[R];
+    let r0 = p.mission.initial_state.r_m;
     // Seed 004 input X0 = 2.0925722570e7 ft (line 1720).
     assert!((r0 - 2.0925722570e7 * FT).abs() < 1e-3);
     let flight = fly(&p.mission);
@@ -184,7 +184,7 @@ fn minuteman_with_the_thesis_atmosphere_bug() {
     assert_eq!(flight.status, Status::Completed, "{}", flight.reason);
     let (x, _, u, w) = launch_axes(
         &flight.last().unwrap().point.x,
-        variant.mission.initial_state[R],
+        variant.mission.initial_state.r_m,
     );
     let v = u.hypot(w);
     eprintln!(
@@ -277,14 +277,14 @@ fn rail_exit_speed_matches_closed_form() {
     assert_eq!(flight.status, Status::Completed, "{}", flight.reason);
     let t = event_time(&flight, "rail_exit");
     let rec = flight.records.iter().find(|rec| rec.point.t == t).unwrap();
-    let v = rec.point.x[VR].hypot(rec.point.x[VV]);
+    let v = rec.point.x.vr_m_s.hypot(rec.point.x.vv_m_s);
     eprintln!(
         "rail exit: t {t:.6} s (closed form {t_exit:.6}), V {v:.6} m/s (closed form {v_exit:.6})"
     );
     assert!((t - t_exit).abs() < 1e-6, "exit time {t} vs {t_exit}");
     assert!(relative(v, v_exit) < 1e-6, "exit speed {v} vs {v_exit}");
     // The velocity leaves along the rail (seed 001 exit state, corrected as in DESIGN.md).
-    assert!((rec.point.x[VR].atan2(rec.point.x[VV]) - r.elev).abs() < 1e-12);
+    assert!((rec.point.x.vr_m_s.atan2(rec.point.x.vv_m_s) - r.elev).abs() < 1e-12);
 }
 
 /// (b) Powered flight along the rail direction, then the projectile, in vacuum over a flat
@@ -347,12 +347,12 @@ fn flat_vacuum_flight_matches_projectile() {
         "burnout height {} vs {z_b}",
         bo.f.altitude_m - site
     );
-    assert!(relative(bo.x[VR], vz_b) < 1e-6 && relative(bo.x[VV], vx_b) < 1e-6);
+    assert!(relative(bo.x.vr_m_s, vz_b) < 1e-6 && relative(bo.x.vv_m_s, vx_b) < 1e-6);
     let top = at("apogee");
     eprintln!(
         "flat vacuum: apogee {:.3} m above the site (analytic {apogee:.3}), range {:.3} m (analytic {range:.3})",
         top.f.altitude_m - site,
-        flight.last().unwrap().point.x[NU] * radius
+        flight.last().unwrap().point.x.nu_rad * radius
     );
     assert!(relative(top.f.altitude_m - site, apogee) < 1e-6);
     assert!((top.t - (t_b + vz_b / g)).abs() < 1e-5);
@@ -360,9 +360,9 @@ fn flat_vacuum_flight_matches_projectile() {
     assert!((end.f.altitude_m - site).abs() < 1e-6);
     assert!((end.t - (t_b + t_fall)).abs() < 1e-5);
     assert!(
-        relative(end.x[NU] * radius, range) < 1e-6,
+        relative(end.x.nu_rad * radius, range) < 1e-6,
         "range {} vs {range}",
-        end.x[NU] * radius
+        end.x.nu_rad * radius
     );
 }
 
@@ -397,7 +397,7 @@ fn shipped_sounding_rocket_flies_rail_apogee_impact() {
     let (_, v_closed) = rail_exit(&r, 3.986e14 / (r_site * r_site));
     let t = event_time(&flight, "rail_exit");
     let rec = flight.records.iter().find(|rec| rec.point.t == t).unwrap();
-    let v = rec.point.x[VR].hypot(rec.point.x[VV]);
+    let v = rec.point.x.vr_m_s.hypot(rec.point.x.vv_m_s);
     assert!(
         v <= v_closed && relative(v, v_closed) < 1e-3,
         "rail exit {v} vs {v_closed}"
@@ -421,7 +421,7 @@ fn shipped_sounding_rocket_flies_rail_apogee_impact() {
     assert!(top > 1210.0 && top < top_vacuum);
     let end = flight.last().unwrap().point;
     assert!((end.f.altitude_m - 1210.0).abs() < 1e-6);
-    assert!(end.x[NU] > 0.0, "the rocket must land downrange");
+    assert!(end.x.nu_rad > 0.0, "the rocket must land downrange");
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -443,9 +443,9 @@ fn minotaur_v_flies_its_sequence_with_exact_mass_bookkeeping() {
             .sum::<f64>()
         + cfg.jettison.iter().map(|j| j.mass_kg).sum::<f64>();
     assert!(
-        (m.initial_state[M] - sum).abs() < 1e-9 * sum,
+        (m.initial_state.mass_kg - sum).abs() < 1e-9 * sum,
         "{} vs {sum}",
-        m.initial_state[M]
+        m.initial_state.mass_kg
     );
 
     let flight = fly(m);
@@ -498,7 +498,7 @@ fn minotaur_v_flies_its_sequence_with_exact_mass_bookkeeping() {
             .records
             .iter()
             .filter(|r| r.point.t == t)
-            .map(|r| r.point.x[M])
+            .map(|r| r.point.x.mass_kg)
             .collect();
         assert!(at.len() >= 2, "{name}: need the records before and after");
         at[0] - at[at.len() - 1]
@@ -512,7 +512,7 @@ fn minotaur_v_flies_its_sequence_with_exact_mass_bookkeeping() {
     assert!((drop("stage4_separation") - stage(3)).abs() < tol);
     // Final mass: payload plus the stage-5 inert mass, exactly.
     let end = flight.last().unwrap().point;
-    assert!((end.x[M] - (cfg.payload_mass_kg + v.stages[4].dry_mass_kg)).abs() < tol);
+    assert!((end.x.mass_kg - (cfg.payload_mass_kg + v.stages[4].dry_mass_kg)).abs() < tol);
     // The right class of orbit: a bound orbit whose apogee is thousands of km up and whose
     // perigee stage 5 has lifted far above the atmosphere (target 13,000 x 19,000 km).
     let re = 6_378_137.0;

@@ -5,7 +5,7 @@
 //! ascent uses g0 = 9.80665 m/s^2; seed 000 uses 9.8067 (V2) and 9.806 (kick motor). Where
 //! the seed's g0 matters the tolerance below says how much it moves the number.
 
-use ascent::dynamics::{Point, M};
+use ascent::dynamics::Point;
 use ascent::earth::G0;
 use ascent::mission::{self, Flight, Mission, Status, Trigger};
 use ascent::problem;
@@ -133,7 +133,11 @@ fn v2_flight_matches_seed() {
     // Burnout mass: the seed's 4008 kg "M_dry" (lines 905, 917) = 2964.4 + 1043.56 kg (lines
     // 1039, 1041); the whole 8797 kg of propellant is burned.
     let dry = m.vehicle.initial_mass() - stage.propellant_mass_kg;
-    assert!((bo.x[M] - dry).abs() < 1e-6, "burnout mass {}", bo.x[M]);
+    assert!(
+        (bo.x.mass_kg - dry).abs() < 1e-6,
+        "burnout mass {}",
+        bo.x.mass_kg
+    );
     assert!((dry - 4008.0).abs() < 0.05);
 
     // Burnout speed vs the seed's "Burnout Velocity 5,500 km/hr" (line 924) = 1527.8 m/s. That
@@ -177,7 +181,7 @@ fn v2_flight_matches_seed() {
     );
     eprintln!(
         "v2: burnout t {t_bo:.4} s, air speed {v_bo:.1} m/s (inertial {:.1}), burnout-orbit apogee {:.2} km, impact t {:.2} s",
-        bo.x[0].hypot(bo.x[1]),
+        bo.x.vr_m_s.hypot(bo.x.vv_m_s),
         h_apo / 1e3,
         last.t
     );
@@ -194,7 +198,7 @@ fn gto_electric_matches_seed() {
     let f = fly_completed(&m);
     let end = f.last().unwrap().point;
     assert_eq!(f.last().unwrap().phase, phase_index(&m, "cutoff"));
-    let (t, a, e, mass) = (end.t, end.orbit.a_m, end.orbit.e, end.x[M]);
+    let (t, a, e, mass) = (end.t, end.orbit.a_m, end.orbit.e, end.x.mass_kg);
     eprintln!(
         "gto: t {t:.1} s, a {:.3} km, e {e:.6}, m {mass:.3} kg",
         a / 1e3
@@ -256,7 +260,7 @@ fn leo_meo_electric_cutoff_and_propellant() {
     let (r0, r_meo) = (8530.0e3, 13_200.0e3);
     let f = fly_completed(&m);
     let end = f.last().unwrap().point;
-    let (t, a_f, mass) = (end.t, end.orbit.a_m, end.x[M]);
+    let (t, a_f, mass) = (end.t, end.orbit.a_m, end.x.mass_kg);
     let m0 = m.vehicle.initial_mass();
     assert_eq!(m0, 1000.0);
 
@@ -286,7 +290,7 @@ fn leo_meo_electric_cutoff_and_propellant() {
     let r_min = f
         .records
         .iter()
-        .map(|r| r.point.x[2])
+        .map(|r| r.point.x.r_m)
         .fold(f64::INFINITY, f64::min);
 
     // Continuous low-thrust estimate. Edelbaum's dV = v0 - v1 is for a circular-to-circular
@@ -394,7 +398,7 @@ fn leo_meo_two_burn_circularizes() {
         coast.orbit.apoapsis_radius_m
     );
     // Constant mass flow through burn 1.
-    assert!((coast.x[M] - (1000.0 - mdot * coast.t)).abs() < 1e-6);
+    assert!((coast.x.mass_kg - (1000.0 - mdot * coast.t)).abs() < 1e-6);
 
     // Burn 2 starts at the stated time to apogee (root-found on the dense output; 1e-6 s).
     let b2 = phase_start(&m, &f, "burn2");
@@ -423,7 +427,7 @@ fn leo_meo_two_burn_circularizes() {
     // Delivered dV from the consumed mass (rocket equation, as line 1578 asks) vs the impulsive
     // Hohmann total dV1 + dV2 = 1325.0 m/s: finite-burn losses (a few m/s, above) plus a final
     // orbit allowed 27 m/s from circular: within 30 m/s.
-    let delivered = c * (1000.0 / end.x[M]).ln();
+    let delivered = c * (1000.0 / end.x.mass_kg).ln();
     assert!(
         (delivered - (dv1 + dv2)).abs() < 30.0,
         "delivered dV {delivered} vs Hohmann {}",
@@ -436,6 +440,6 @@ fn leo_meo_two_burn_circularizes() {
         b2.t,
         a / 1e3,
         dv1 + dv2,
-        1000.0 - end.x[M]
+        1000.0 - end.x.mass_kg
     );
 }

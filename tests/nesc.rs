@@ -24,7 +24,6 @@
 //! -6.5 ft/s east and -6.2 ft; J2 dropped in case 6: +21 ft, -1.2 ft/s down; a = 6378137 m instead of
 //! r2 in case 4: +29 ft, -1.7 ft/s down; no rotation in case 5: -45 ft, -1.8 ft/s east.
 
-use ascent::dynamics::{R, VR, VV};
 use std::path::{Path, PathBuf};
 
 const FT: f64 = 0.3048; // m per ft, exact
@@ -105,8 +104,8 @@ fn check(case: &str) {
             });
         let p = &rec.point;
         let altitude_ft = p.f.altitude_m / FT;
-        let down = -p.x[VR] / FT;
-        let east = (p.x[VV] - omega * p.x[R] * cos_i) / FT;
+        let down = -p.x.vr_m_s / FT;
+        let east = (p.x.vv_m_s - omega * p.x.r_m * cos_i) / FT;
         let north = 0.0;
         let dh = altitude_ft - want.altitude_ft;
         if dh.abs() > worst_h.0.abs() {

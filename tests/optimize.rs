@@ -1,5 +1,6 @@
 //! The optimizer on problems whose optima do not come from our code.
 
+use ascent::integrators::Vector;
 use ascent::optimizer::{self, sqp::SqpStatus};
 use ascent::problem;
 use std::path::Path;
@@ -269,7 +270,11 @@ fn minotaur_payload_optimum_meets_every_constraint_and_reflies_from_its_written_
     let flight = ascent::mission::fly(&again.mission);
     assert_eq!(flight.status, ascent::mission::Status::Completed);
     let e2 = flight.last().unwrap().point;
-    assert_eq!(e2.x[4].to_bits(), end.x[4].to_bits(), "final mass differs");
+    assert_eq!(
+        e2.x.mass_kg.to_bits(),
+        end.x.mass_kg.to_bits(),
+        "final mass differs"
+    );
     assert!((e2.orbit.apoapsis_radius_m - end.orbit.apoapsis_radius_m).abs() < 1e-6);
     // Leaving the steering tables out lets ascent build the starting design itself (alpha 0,
     // pitch from a gravity-turn flight): it converges to the same payload.
@@ -328,15 +333,16 @@ fn perturbed_late_phase_variables_resume_the_nominal_flight_with_the_same_bits()
         for (a, b) in resumed.records.iter().zip(&full.records) {
             assert_eq!(a.point.t.to_bits(), b.point.t.to_bits(), "{name}");
             for k in 0..5 {
-                assert_eq!(a.point.x[k].to_bits(), b.point.x[k].to_bits(), "{name}");
+                let (xa, xb) = (a.point.x.component(k), b.point.x.component(k));
+                assert_eq!(xa.to_bits(), xb.to_bits(), "{name}");
             }
         }
         assert_eq!(resumed.events, full.events);
         // It really changed the flight after the resume point.
         let nominal = ascent::mission::fly(&s.mission(&x0, true).unwrap());
         assert_ne!(
-            nominal.last().unwrap().point.x[2].to_bits(),
-            full.last().unwrap().point.x[2].to_bits()
+            nominal.last().unwrap().point.x.r_m.to_bits(),
+            full.last().unwrap().point.x.r_m.to_bits()
         );
     }
 }

@@ -2,7 +2,7 @@
 //! two-body analytic solutions, flown through problem files as a user would.
 
 use ascent::atmosphere::us1976;
-use ascent::dynamics::{Environment, Plane, Wind};
+use ascent::dynamics::{Environment, Plane, State, Wind};
 use ascent::earth::{Earth, Shape};
 use ascent::interp::Table1;
 use ascent::mission::{fly, Status};
@@ -34,7 +34,13 @@ fn seed_airspeed(speed: f64, gamma_deg: f64, az_deg: f64) -> f64 {
         },
     };
     let g = gamma_deg.to_radians();
-    let x = [speed * g.sin(), speed * g.cos(), r, 0.0, 1.0];
+    let x = State {
+        vr_m_s: speed * g.sin(),
+        vv_m_s: speed * g.cos(),
+        r_m: r,
+        nu_rad: 0.0,
+        mass_kg: 1.0,
+    };
     let geo = env.geometry(0.0);
     let (a, b, c) = env.air_velocity(&x, &geo, 10_000.0);
     (a * a + b * b + c * c).sqrt()
@@ -118,22 +124,22 @@ terminate = true
     let h = (MU * a * (1.0 - e * e)).sqrt();
     for r in &flight.records {
         let x = r.point.x;
-        let en = 0.5 * (x[0] * x[0] + x[1] * x[1]) - MU / x[2];
+        let en = 0.5 * (x.vr_m_s * x.vr_m_s + x.vv_m_s * x.vv_m_s) - MU / x.r_m;
         assert!(
             ((en - energy) / energy).abs() < 1e-10,
             "energy drift at t = {}",
             r.point.t
         );
         assert!(
-            ((x[2] * x[1] - h) / h).abs() < 1e-10,
+            ((x.r_m * x.vv_m_s - h) / h).abs() < 1e-10,
             "momentum drift at t = {}",
             r.point.t
         );
     }
     // Back at periapsis after ten periods: radius a(1 - e) and ten full turns of nu.
     let end = flight.last().unwrap().point.x;
-    assert!((end[2] - a * (1.0 - e)).abs() < 1e-3, "radius {}", end[2]);
-    assert!((end[3] - 20.0 * PI).abs() < 1e-9, "nu {}", end[3]);
+    assert!((end.r_m - a * (1.0 - e)).abs() < 1e-3, "radius {}", end.r_m);
+    assert!((end.nu_rad - 20.0 * PI).abs() < 1e-9, "nu {}", end.nu_rad);
 }
 
 #[test]

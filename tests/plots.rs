@@ -286,7 +286,7 @@ fn degenerate_flights_do_not_panic() {
         if i % 2 == 0 {
             r.point.f.q_pa = f64::NAN;
         }
-        r.point.x[ascent::dynamics::M] = 1000.0;
+        r.point.x.mass_kg = 1000.0;
     }
     let plots = by_stem(&plots::flight_svgs(&m, &odd, &[]));
     let n = odd.records.len();

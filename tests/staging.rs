@@ -97,14 +97,14 @@ fn boosters_drop_at_their_burnout_and_the_core_burns_on() {
         .unwrap()
         .point;
     assert!(
-        (first_sep_row.x[4] - (m1 - 2000.0)).abs() < 1e-6,
+        (first_sep_row.x.mass_kg - (m1 - 2000.0)).abs() < 1e-6,
         "mass after separation"
     );
     let m2 = m1 - 2000.0 - mdot_c * (t_c - t_b);
     let end = at("core_burnout");
-    assert!((end.x[4] - m2).abs() < 1e-6);
+    assert!((end.x.mass_kg - m2).abs() < 1e-6);
     assert!(
-        (end.x[4] - (1000.0 + 3000.0)).abs() < 1e-6,
+        (end.x.mass_kg - (1000.0 + 3000.0)).abs() < 1e-6,
         "payload and core dry mass remain"
     );
     // Vertical speed from the rocket equation with gravity loss, phase by phase:
@@ -113,14 +113,14 @@ fn boosters_drop_at_their_burnout_and_the_core_burns_on() {
     let v2 = v1 + G0 * 300.0 * ((m1 - 2000.0) / m2).ln() - G0 * (t_c - t_b);
     // RK4 at 0.05 s on these smooth flows is exact to ~1e-9 relative; 1e-6 m/s leaves room.
     assert!(
-        (first_sep_row.x[0] - v1).abs() < 1e-6,
+        (first_sep_row.x.vr_m_s - v1).abs() < 1e-6,
         "separation speed {} vs {v1}",
-        first_sep_row.x[0]
+        first_sep_row.x.vr_m_s
     );
     assert!(
-        (end.x[0] - v2).abs() < 1e-6,
+        (end.x.vr_m_s - v2).abs() < 1e-6,
         "burnout speed {} vs {v2}",
-        end.x[0]
+        end.x.vr_m_s
     );
 }
 
@@ -154,6 +154,6 @@ fn throttling_the_core_stretches_its_burn_by_the_throttle_ratio() {
         .time_s;
     assert!((burnout - t_end).abs() < 1e-9, "{burnout} vs {t_end}");
     // All the core's propellant and nothing else is gone.
-    let m = flight.last().unwrap().point.x[4];
+    let m = flight.last().unwrap().point.x.mass_kg;
     assert!((m - (1000.0 + 3000.0)).abs() < 1e-6, "{m}");
 }
