@@ -1,4 +1,5 @@
-//! Atmosphere models: U.S. Standard Atmosphere 1976, exponential, user table, vacuum.
+//! Atmosphere models: U.S. Standard Atmosphere 1976, exponential, user table, vacuum
+//! (docs/physics.md §4).
 //!
 //! "USSA76" below is U.S. Standard Atmosphere, 1976 (NOAA-S/T 76-1562, NASA-TM-X-74335);
 //! equation and table numbers refer to it. SI units throughout.

@@ -1,4 +1,4 @@
-//! 2-D / 3-DOF point-mass equations of motion (DESIGN.md section 1).
+//! 2-D / 3-DOF point-mass equations of motion (docs/physics.md §1, plane geometry §2).
 //!
 //! [`State`]: radial and horizontal inertial velocity, radius, downrange angle, mass.
 
@@ -10,7 +10,7 @@ use crate::orbit;
 use crate::steering::{Steering, SteeringInput};
 use crate::vehicle::{Aero, Engine};
 
-/// The flight state `X = [Vr, Vv, r, nu, m]` of the equations of motion.
+/// The flight state `X = [Vr, Vv, r, nu, m]` of the equations of motion (docs/physics.md §1).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct State {
     /// Radial inertial velocity Vr.
@@ -65,12 +65,12 @@ pub struct Geometry {
 }
 
 impl Plane {
-    /// cos i = cos(lat0) sin(az0) (DESIGN.md section 1).
+    /// cos i = cos(lat0) sin(az0) (docs/physics.md §2).
     pub fn cos_inclination(&self) -> f64 {
         self.lat0.cos() * self.az0.sin()
     }
 
-    /// Sub-vehicle latitude and local azimuth of the plane after a downrange angle nu (DESIGN.md section 1).
+    /// Sub-vehicle latitude and local azimuth of the plane after a downrange angle nu (docs/physics.md §2).
     pub fn geometry(&self, nu: f64) -> Geometry {
         let (sl0, cl0) = self.lat0.sin_cos();
         let (sa0, ca0) = self.az0.sin_cos();
@@ -102,7 +102,7 @@ pub struct Wind {
 }
 
 impl Wind {
-    /// North and east components: (-W cos psi, -W sin psi) for a wind from azimuth psi (seed 000 app. 1).
+    /// North and east components: (-W cos psi, -W sin psi) for a wind from azimuth psi (docs/physics.md §2).
     pub fn north_east(&self, altitude_m: f64) -> (f64, f64) {
         let w = self.speed_m_s.linear(altitude_m);
         let (s, c) = self.from_azimuth_rad.linear(altitude_m).sin_cos();
@@ -136,7 +136,7 @@ impl Environment {
         r - self.earth.surface_radius(lat)
     }
 
-    /// Air-relative velocity: (radial, in-plane horizontal, out-of-plane), DESIGN.md section 1.
+    /// Air-relative velocity: (radial, in-plane horizontal, out-of-plane), docs/physics.md §2.
     pub fn air_velocity(&self, x: &State, geo: &Geometry, altitude_m: f64) -> (f64, f64, f64) {
         let w = self.earth.rotation_rad_s * x.r_m;
         // Atmosphere: in-plane omega r cos i, out-of-plane -omega r cos(lat) cos(Az).
@@ -315,7 +315,7 @@ impl System<State> for Segment<'_> {
                 mass_kg: -f.mass_flow_kg_s,
             };
         }
-        // dVr = Vv^2/r - mu/r^2 + ..., dVv = -Vr Vv / r + ... (DESIGN.md section 1).
+        // dVr = Vv^2/r - mu/r^2 + ..., dVv = -Vr Vv / r + ... (docs/physics.md §1).
         State {
             vr_m_s: x.vv_m_s * x.vv_m_s / x.r_m + a_r,
             vv_m_s: -x.vr_m_s * x.vv_m_s / x.r_m + a_h,

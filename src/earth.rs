@@ -49,7 +49,7 @@ impl Earth {
                 equatorial_radius_m: a,
                 polar_radius_m: b,
             } => {
-                // R = a / sqrt(1 + e^2/(1-e^2) sin^2(lat)), e^2 = 1 - (b/a)^2 (seed 000 app. 2).
+                // R = a / sqrt(1 + e^2/(1-e^2) sin^2(lat)), e^2 = 1 - (b/a)^2 (docs/physics.md §1).
                 let e2 = 1.0 - (b / a).powi(2);
                 a / (1.0 + e2 / (1.0 - e2) * lat.sin().powi(2)).sqrt()
             }

@@ -1,5 +1,5 @@
 //! Fixed-step (RK4, Heun) and adaptive (Dormand-Prince 5(4)) ODE integrators with
-//! dense output and zero-crossing events.
+//! dense output and zero-crossing events (docs/physics.md §5).
 //!
 //! States are any [`Vector`] (`[f64; N]`, the flight state); nothing is allocated inside
 //! the stepping loop (the event buffers are allocated once per call).

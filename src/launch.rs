@@ -4,7 +4,7 @@ use crate::dynamics::State;
 use crate::earth::Earth;
 use crate::orbit;
 
-/// Inertial state from an earth-relative speed and flight-path angle at a site (seed 000 app. 2):
+/// Inertial state from an earth-relative speed and flight-path angle at a site (docs/physics.md §3):
 /// Vr = V sin g, Vv = V cos g + omega r cos(lat) sin(Az) (the in-plane part of the earth's rotation).
 pub fn earth_relative_state(
     earth: &Earth,
@@ -46,7 +46,8 @@ mod tests {
 
     #[test]
     fn green_river_launch_matches_seed_000_appendix_2() {
-        // Seed 000 app. 2: a 6378.13649 km, b 6356.7515 km, omega 7.292115e-5, mu 3.986e5 km^3/s^2;
+        // Seed 000 (lecture slides "Launch Dynamics II", docs/physics.md §8) app. 2:
+        // a 6378.13649 km, b 6356.7515 km, omega 7.292115e-5, mu 3.986e5 km^3/s^2;
         // 38 deg N, 1.21 km, 15 m/s at 85 deg above the horizontal, thrown due east.
         let earth = Earth {
             shape: Shape::Oblate {

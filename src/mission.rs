@@ -54,7 +54,7 @@ pub struct Phase {
     pub terminate: bool,
 }
 
-/// A rail the vehicle rides before free flight (seed 001, "Velocity off of the rail").
+/// A rail the vehicle rides before free flight (docs/physics.md §3).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Rail {
     pub length_m: f64,
@@ -128,7 +128,7 @@ pub struct Flight {
     pub reason: String,
     pub records: Vec<Record>,
     pub events: Vec<EventRecord>,
-    /// Inertial downrange distance, integrated as x += (r_k + r_k+1)/2 (nu_k+1 - nu_k) (seed 000 app. 2).
+    /// Inertial downrange distance, x += (r_k + r_k+1)/2 (nu_k+1 - nu_k) (docs/physics.md §1).
     pub downrange_m: Vec<f64>,
     /// Propellant burned by all stages (kg).
     pub propellant_used_kg: f64,
@@ -662,7 +662,8 @@ impl<'m> Runner<'m> {
         })
     }
 
-    /// Ride the rail: dV/dt = T/m - D/m - g (sin g_rail + Cf cos g_rail) (seed 001), then hand over.
+    /// Ride the rail, dV/dt = T/m - D/m - g (sin g_rail + Cf cos g_rail), then hand over
+    /// (docs/physics.md §3).
     fn fly_rail(&mut self, rail: Rail) -> Result<(), (Status, String)> {
         let m = self.m;
         let seg = self.segment();
@@ -715,7 +716,7 @@ impl<'m> Runner<'m> {
         }
         let [v, _, mass] = out.x;
         let r = x0.r_m + rail.length_m * s_el;
-        // Rail exit state (seed 001, corrected as in DESIGN.md): Vr = V sin g, Vv = V cos g, nu = l cos g / r.
+        // Rail exit state (docs/physics.md §3): Vr = V sin g, Vv = V cos g, nu = l cos g / r.
         let nu = if env.earth.is_flat() {
             rail.length_m * c_el / env.earth.reference_radius()
         } else {

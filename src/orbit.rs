@@ -21,9 +21,9 @@ pub struct Elements {
 /// Elements from r, Vr (radial) and Vv (horizontal) speeds.
 pub fn elements(mu: f64, r: f64, vr: f64, vv: f64) -> Elements {
     let v2 = vr * vr + vv * vv;
-    // Vis-viva: V^2 = 2 mu / r - mu / a (seed 000 app. 2).
+    // Vis-viva: V^2 = 2 mu / r - mu / a (docs/physics.md §1).
     let a = 1.0 / (2.0 / r - v2 / mu);
-    // e = (r/mu) sqrt((Vv^2 - mu/r)^2 + (Vr Vv)^2) (seed 000 app. 2).
+    // e = (r/mu) sqrt((Vv^2 - mu/r)^2 + (Vr Vv)^2) (docs/physics.md §1).
     let e = (r / mu) * ((vv * vv - mu / r).powi(2) + (vr * vv).powi(2)).sqrt();
     let h = r * vv;
     let p = h * h / mu;

@@ -1,8 +1,9 @@
 //! The shipped example problems other than the NESC cases: Minuteman III first stage (seed 004),
 //! rail-launched sounding rocket (seeds 000/001), Minotaur-V-like MTO ascent (seed 000).
 //!
-//! Expected numbers come from the seeds, from closed-form solutions computed here, or from the
-//! problem files' own masses (bookkeeping identities); none comes from a run of our code.
+//! Expected numbers come from the seeds (source documents, docs/physics.md §8), from closed-form
+//! solutions computed here, or from the problem files' own masses (bookkeeping identities); none
+//! comes from a run of our code.
 
 use ascent::atmosphere::us1976;
 use ascent::mission::{fly, Flight, Status};
@@ -109,7 +110,7 @@ fn minuteman_masses_and_burnout_time() {
 ///   velocity tilt at the end of the thesis's kick transient (5.96 deg, Appendix C, spin case);
 ///   the no-spin transient is not printed.
 /// * the thesis's atmosphere routine reads the density at ~3.28 times the true altitude after its
-///   first call (DESIGN.md; docs/vehicle-data.md 2.4), i.e. it flew almost without drag above a few km.
+///   first call (docs/physics.md §8; docs/vehicle-data.md 2.4), i.e. it flew almost without drag above a few km.
 ///   With the U.S. 1976 atmosphere the vehicle reaches q ~ 170 kPa at 40 s and D ~ 110 kN, about
 ///   12 % of the thrust, which costs a few percent of the burnout speed. The same flight in vacuum
 ///   (an upper bound on what any atmosphere allows) is about 1 % below 6,303 ft/s, and the
@@ -283,7 +284,7 @@ fn rail_exit_speed_matches_closed_form() {
     );
     assert!((t - t_exit).abs() < 1e-6, "exit time {t} vs {t_exit}");
     assert!(relative(v, v_exit) < 1e-6, "exit speed {v} vs {v_exit}");
-    // The velocity leaves along the rail (seed 001 exit state, corrected as in DESIGN.md).
+    // The velocity leaves along the rail (seed 001 exit state, corrected as in docs/physics.md §3).
     assert!((rec.point.x.vr_m_s.atan2(rec.point.x.vv_m_s) - r.elev).abs() < 1e-12);
 }
 

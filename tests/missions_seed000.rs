@@ -1,5 +1,6 @@
 //! Seed 000's missions flown from the shipped problem files, checked against the seed's worked
-//! numbers (shared/seeds/000_2fcc02d732df7018.txt; line numbers below) and analytic
+//! numbers (the lecture slides "Launch Dynamics II: 2-Dimensional Equations of Motion",
+//! docs/physics.md §8, shared/seeds/000_2fcc02d732df7018.txt; line numbers below) and analytic
 //! two-body relations.
 //!
 //! ascent uses g0 = 9.80665 m/s^2; seed 000 uses 9.8067 (V2) and 9.806 (kick motor). Where
@@ -218,7 +219,7 @@ fn gto_electric_matches_seed() {
     // The seed's results (lines 1194-1233) come from a coarse integration. Against them, with
     // this flight at rel_tol 1e-12: burn time 417,469 s (-0.13 %), a 38,801.9 km (-0.07 %),
     // mass 829.72 kg (+0.03 %), e 0.086652 (+0.95 %: the accurate e is about 1 % above the
-    // seed's, DESIGN.md section 7). Tolerances: 0.5 % for t, a, m; 2 % for e.
+    // seed's, docs/physics.md §8). Tolerances: 0.5 % for t, a, m; 2 % for e.
     assert!((t / 418_000.0 - 1.0).abs() < 0.005, "burn time {t}");
     assert!((a / 38_830.0e3 - 1.0).abs() < 0.005, "a {a}");
     assert!((mass / 829.5 - 1.0).abs() < 0.005, "final mass {mass}");

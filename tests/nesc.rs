@@ -6,7 +6,7 @@
 //! `tests/data/nesc/README.md`). These are NASA's results, not ours.
 //!
 //! Mapping from our planar state on the equator (shared/reference/nesc/README.md, "Mapping to a
-//! planar inertial-polar state"; DESIGN.md section 1 for a general plane):
+//! planar inertial-polar state"; docs/physics.md §2 for a general plane):
 //!   altitude = r - R_surface (r - a for WGS-84 at the equator, r - r2 for the sphere of cases 4/5),
 //!   down  = -Vr,
 //!   east  = Vv - omega r cos(i)   (the in-plane speed of the rotating atmosphere; cos i = 1 here),

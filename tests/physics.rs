@@ -1,5 +1,6 @@
-//! Propagator physics against numbers from outside the code: the seeds' worked examples and
-//! two-body analytic solutions, flown through problem files as a user would.
+//! Propagator physics against numbers from outside the code: the seeds' worked examples (source
+//! documents, docs/physics.md §8) and two-body analytic solutions, flown through problem files
+//! as a user would.
 
 use ascent::atmosphere::us1976;
 use ascent::dynamics::{Environment, Plane, State, Wind};
