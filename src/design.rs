@@ -3,7 +3,6 @@
 //! Nothing here knows of files: `problem::optimize` builds a [`Design`] from the `[optimize]`
 //! section, `optimizer::shooting` applies it.
 
-use crate::dynamics::M;
 use crate::interp::Table1;
 use crate::mission::{self, Flight, Mission, Status, Trigger};
 use crate::steering::{Steering, TableVariable};
@@ -435,7 +434,7 @@ impl Start {
             );
         }
         if vehicle_changed {
-            m.initial_state[M] = m.vehicle.initial_mass();
+            m.initial_state.mass_kg = m.vehicle.initial_mass();
         }
         for l in self.laws_at(x) {
             m.phases[l.phase].steering = Some(l.law.steering()?);
