@@ -1,7 +1,7 @@
 //! The mission sequence: phases started by events, their actions, and the flight runner.
 
 use crate::dynamics::{Burning, Environment, Point, Segment, State};
-use crate::integrators::{self, Direction, Event, IntegrationError, Settings, Stop};
+use crate::integrators::{self, Direction, Event, IntegrationError, Settings, Stop, System};
 use crate::quantity::Quantity;
 use crate::steering::Steering;
 use crate::vehicle::{Aero, Vehicle};
@@ -52,6 +52,8 @@ pub struct Phase {
     pub integrator: Option<Settings>,
     /// The flight ends when this phase starts.
     pub terminate: bool,
+    /// The phase fails with `time_limit` when the next one has not started this long after it.
+    pub max_duration_s: Option<f64>,
 }
 
 /// A rail the vehicle rides before free flight (docs/physics.md §3).
@@ -92,6 +94,8 @@ pub enum Status {
     StepSizeTooSmall,
     /// A phase's start event can never happen.
     EventUnreachable,
+    /// A ground launch whose thrust never exceeds its weight.
+    NoLiftoff,
 }
 
 impl Status {
@@ -104,6 +108,7 @@ impl Status {
             Status::NonFinite => "non_finite",
             Status::StepSizeTooSmall => "step_size_too_small",
             Status::EventUnreachable => "event_unreachable",
+            Status::NoLiftoff => "no_liftoff",
         }
     }
 }
@@ -472,6 +477,23 @@ impl<'m> Runner<'m> {
                 }
                 _ => {}
             }
+            if let Some(d) = m.phases[self.s.phase].max_duration_s {
+                let t = self.s.phase_start_s + d;
+                if t < t_end || (t == t_end && end_kind == EndKind::TimeLimit) {
+                    (t_end, end_kind) = (t.max(self.s.t), EndKind::PhaseLimit(d));
+                }
+            }
+            // Coasting toward a crossing: on a Kepler orbit every value the flight will ever take
+            // comes within one period, so waiting longer is a flight that never gets there.
+            let coasting = !self.s.stages.iter().any(|s| s.burning);
+            if coasting && matches!(next.map(|p| &p.start), Some(Trigger::Crossing { .. })) {
+                if let Some(period) = self.orbital_period() {
+                    let t = self.s.t + COAST_PERIODS * period;
+                    if t < t_end {
+                        (t_end, end_kind) = (t, EndKind::Coast(period));
+                    }
+                }
+            }
             for (k, s) in self.s.stages.iter().enumerate() {
                 if !s.burning {
                     continue;
@@ -525,6 +547,21 @@ impl<'m> Runner<'m> {
                         );
                         return self.stop(Status::TimeLimit, reason);
                     }
+                    EndKind::PhaseLimit(d) => {
+                        let reason = format!(
+                            "the phase ran its max_duration_s of {d} s{}",
+                            self.waiting_for()
+                        );
+                        return self.stop(Status::TimeLimit, reason);
+                    }
+                    EndKind::Coast(period) => {
+                        let reason = format!(
+                            "coasted {COAST_PERIODS} orbital periods ({:.1} s) without the event{}: on this orbit it never comes",
+                            COAST_PERIODS * period,
+                            self.waiting_for()
+                        );
+                        return self.stop(Status::EventUnreachable, reason);
+                    }
                 },
             }
             if self.flight.status != Status::Completed || self.m.phases[self.s.phase].terminate {
@@ -545,6 +582,44 @@ impl<'m> Runner<'m> {
         self.event(format!("burnout {}", stage.name));
     }
 
+    /// Period (s) of the osculating orbit, when it is an ellipse.
+    fn orbital_period(&self) -> Option<f64> {
+        let mu = self.m.env.earth.mu_m3_s2;
+        let x = &self.s.x;
+        let a = crate::orbit::elements(mu, x.r_m, x.vr_m_s, x.vv_m_s).a_m;
+        (a > 0.0 && a.is_finite()).then(|| 2.0 * std::f64::consts::PI * (a.powi(3) / mu).sqrt())
+    }
+
+    /// On or below the impact altitude, a vehicle that neither rises nor accelerates upward stays
+    /// there: it has hit the ground (or never left the pad).
+    fn grounded(&self, seg: &Segment) -> Option<(Status, String)> {
+        let f = seg.forces(self.s.t, &self.s.x);
+        if f.altitude_m > self.m.impact_altitude_m || self.s.x.vr_m_s > 0.0 {
+            return None;
+        }
+        if seg.rhs(self.s.t, &self.s.x).vr_m_s > 0.0 {
+            return None;
+        }
+        let below = format!(
+            "at t = {:.3} s the vehicle is at {:.3} m, on or below its impact altitude {} m, and does not climb",
+            self.s.t, f.altitude_m, self.m.impact_altitude_m
+        );
+        let on_pad = self.flight.records.iter().all(|r| r.point.x.vr_m_s <= 0.0);
+        Some(if on_pad && f.thrust_n > 0.0 {
+            (
+                Status::NoLiftoff,
+                format!(
+                    "thrust {:.1} N does not lift the {:.1} kg vehicle off the ground ({below}){}",
+                    f.thrust_n,
+                    self.s.x.mass_kg,
+                    self.waiting_for()
+                ),
+            )
+        } else {
+            (Status::GroundImpact, format!("{below}{}", self.waiting_for()))
+        })
+    }
+
     /// Integrate to `t_end`, the next phase's crossing event, or ground impact.
     fn integrate_segment(
         &mut self,
@@ -553,6 +628,9 @@ impl<'m> Runner<'m> {
     ) -> Result<SegmentEnd, (Status, String)> {
         let m = self.m;
         let seg = self.segment();
+        if let Some(stop) = self.grounded(&seg) {
+            return Err(stop);
+        }
         let surface = m.env.earth.reference_radius();
         let impact = |t: f64, x: &State| seg.forces(t, x).altitude_m - m.impact_altitude_m;
         let crossing = match trigger {
@@ -592,6 +670,7 @@ impl<'m> Runner<'m> {
         let mut rows: Vec<Point> = Vec::new();
         // Between output samples the peaks are still taken at every step.
         let mut peaks = self.flight.peaks;
+        let max_rows = MAX_OUTPUT_ROWS.saturating_sub(self.flight.records.len());
         let mut next_sample = self.s.t;
         if let Some(dt) = interval {
             next_sample = (self.s.t / dt).floor() * dt + dt;
@@ -607,13 +686,27 @@ impl<'m> Runner<'m> {
                 None => rows.push(seg.point(step.t1, &step.x1)),
                 Some(dt) => {
                     peaks.add(&seg.point(step.t1, &step.x1));
-                    while next_sample < step.t1 {
+                    while next_sample < step.t1 && rows.len() < max_rows {
                         rows.push(seg.point(next_sample, &step.state_at(next_sample)));
                         next_sample += dt;
                     }
                 }
             },
         );
+        if rows.len() >= max_rows && interval.is_some() {
+            self.flight.peaks = peaks;
+            for p in rows {
+                self.record(p);
+            }
+            return Err((
+                Status::StepLimit,
+                format!(
+                    "more than {MAX_OUTPUT_ROWS} output rows (output.interval_s = {} s){}",
+                    interval.unwrap_or_default(),
+                    self.waiting_for()
+                ),
+            ));
+        }
         let t0 = self.s.t;
         let outcome = match result {
             Ok(o) => o,
@@ -745,12 +838,22 @@ impl<'m> Runner<'m> {
     }
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 enum EndKind {
     Next,
     Burnout(usize),
     TimeLimit,
+    /// The phase's `max_duration_s`.
+    PhaseLimit(f64),
+    /// A coast's limit, from the orbital period (s).
+    Coast(f64),
 }
+
+/// Most rows a flight sampled at `output.interval_s` may write.
+pub const MAX_OUTPUT_ROWS: usize = 1_000_000;
+
+/// How long a coast may wait for a crossing, in orbital periods.
+const COAST_PERIODS: f64 = 1.05;
 
 enum SegmentEnd {
     Time,

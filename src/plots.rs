@@ -44,6 +44,7 @@ const SIZE: (u32, u32) = (800, 500);
 const FONT: &str = "sans-serif";
 
 /// One chart to draw.
+#[derive(Clone)]
 struct Chart {
     caption: String,
     x_label: String,
@@ -325,6 +326,9 @@ fn range(values: impl Iterator<Item = f64>, pad: bool) -> (f64, f64) {
     if lo > hi {
         return (0.0, 1.0);
     }
+    // Beyond this the axis arithmetic (span, padding, ticks) overflows.
+    const BIG: f64 = 1e300;
+    let (lo, hi) = (lo.clamp(-BIG, BIG), hi.clamp(-BIG, BIG));
     let span = hi - lo;
     if span <= 1e-12 * lo.abs().max(hi.abs()) || span == 0.0 {
         let w = (lo.abs() * 0.05).max(1.0);
@@ -348,6 +352,7 @@ fn log_range(values: impl Iterator<Item = f64>) -> (f64, f64) {
     if lo > hi {
         return (LOG_FLOOR, 1.0);
     }
+    let hi = hi.min(1e300);
     if hi / lo < 10.0 {
         let mid = (lo * hi).sqrt();
         return ((mid / 10.0).max(LOG_FLOOR / 10.0), mid * 10.0);
@@ -387,12 +392,19 @@ fn try_render(chart: &Chart) -> Result<String, String> {
     {
         let root = SVGBackend::with_string(&mut buf, SIZE).into_drawing_area();
         root.fill(&WHITE).map_err(|e| e.to_string())?;
-        let ys = chart
-            .points
-            .iter()
-            .map(|p| p.1)
-            .chain(chart.hlines.iter().map(|h| h.0))
-            .chain(chart.markers.iter().map(|m| m.1));
+        // Limits far off the data's scale are left out of the range (and not drawn), so that a
+        // huge limit cannot make the axis, its ticks or the drawing unbounded.
+        let data = || chart.points.iter().map(|p| p.1).chain(chart.markers.iter().map(|m| m.1));
+        let (d0, d1) = range(data(), false);
+        let reach = 2.0 * (d1 - d0).max(d0.abs()).max(d1.abs());
+        let near = |v: f64| (v - d0).abs() <= reach || (v - d1).abs() <= reach;
+        let hlines: Vec<(f64, String)> =
+            chart.hlines.iter().filter(|h| near(h.0)).cloned().collect();
+        let chart = &Chart {
+            hlines,
+            ..chart.clone()
+        };
+        let ys = data().chain(chart.hlines.iter().map(|h| h.0));
         let builder = |root| {
             let mut b = ChartBuilder::on(root);
             b.caption(&chart.caption, (FONT, 20))

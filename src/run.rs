@@ -24,6 +24,9 @@ pub enum RunError {
     Optimize(#[from] OptimizeError),
     #[error("{0}: the problem has no [optimize] section")]
     NothingToOptimize(String),
+    /// The starting design does not fly; its flight is written.
+    #[error("{0}")]
+    StartFailed(String),
 }
 
 impl RunError {
@@ -83,15 +86,19 @@ pub fn optimize(
     if checkpoint == Checkpoint::Fresh && checkpoint_dir.exists() {
         std::fs::remove_dir_all(&checkpoint_dir).map_err(io)?;
     }
-    let opt = optimizer::optimize(
+    let opt = match optimizer::optimize(
         &problem.mission,
         formulation,
         Options {
-            start,
+            start: start.clone(),
             progress,
             checkpoint_dir: (checkpoint != Checkpoint::Off).then_some(checkpoint_dir.as_path()),
         },
-    )?;
+    ) {
+        Ok(opt) => opt,
+        Err(e @ OptimizeError::Shooting(_)) => return Err(start_failed(problem, dir, start, e)),
+        Err(e) => return Err(e.into()),
+    };
     let summary = optimization_summary(&opt);
     output::write_flight(dir, &opt.mission, &opt.flight, &summary)?;
     output::write_atomic(
@@ -112,6 +119,38 @@ pub fn optimize(
     }
     let success = matches!(opt.result.status, sqp::SqpStatus::Converged);
     Ok((Outcome { summary, success }, opt))
+}
+
+/// The starting design does not fly: write what it flew (summary with the failure, trajectory,
+/// plots) and say why.
+fn start_failed(problem: &Problem, dir: &Path, start: Option<Vec<f64>>, e: OptimizeError) -> RunError {
+    let message = e.to_string();
+    let Some(f) = &problem.formulation else {
+        return e.into();
+    };
+    let flown = f.design.start(&problem.mission).and_then(|s| {
+        let x = start.unwrap_or_else(|| s.initial());
+        s.mission(&x)
+    });
+    let m = match flown {
+        Ok(m) => m,
+        Err(_) => problem.mission.clone(),
+    };
+    let flight = mission::fly(&m);
+    let mut summary = Summary::new(&m, &flight);
+    summary.optimization = Some(serde_json::json!({
+        "status": "evaluation_failed",
+        "message": message,
+        "iterations": 0,
+    }));
+    let written = output::write_flight(dir, &m, &flight, &summary).and_then(|_| {
+        let svgs = plots::flight_svgs(&m, &flight, &limits(problem));
+        crate::report::write(dir, &summary, &problem.config.description, &svgs)
+    });
+    match written {
+        Ok(()) => RunError::StartFailed(message),
+        Err(w) => w.into(),
+    }
 }
 
 /// The path limits of the problem's `[optimize]` section, drawn on the plots.

@@ -182,9 +182,20 @@ impl LaunchConfig {
                     ));
                 }
                 let f = finite("launch.true_anomaly_deg", true_anomaly_deg)?.to_radians();
+                let state = launch::orbit_state(earth, a, eccentricity, f, mass_kg);
+                let surface = earth.surface_radius(plane.lat0);
+                if state.r_m <= surface {
+                    return Err(invalid(
+                        "launch.semi_major_axis_m",
+                        format!(
+                            "the orbit starts inside the earth: radius {:.1} m at true anomaly {true_anomaly_deg} deg is not above the surface radius {surface:.1} m",
+                            state.r_m
+                        ),
+                    ));
+                }
                 Ok(LaunchStart {
                     plane,
-                    state: launch::orbit_state(earth, a, eccentricity, f, mass_kg),
+                    state,
                     rail: None,
                     impact_altitude_m: 0.0,
                 })

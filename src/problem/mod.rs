@@ -65,6 +65,9 @@ pub struct ProblemConfig {
     pub optimize: Option<OptimizeConfig>,
 }
 
+/// Finest output sampling a file may ask for (s).
+const MIN_OUTPUT_INTERVAL_S: f64 = 1e-3;
+
 #[derive(Debug, Clone, Deserialize, Default)]
 #[serde(deny_unknown_fields)]
 pub struct OutputConfig {
@@ -154,7 +157,13 @@ impl ProblemConfig {
         let output_interval_s = self
             .output
             .interval_s
-            .map(|v| positive("output.interval_s", v))
+            .map(|v| match positive("output.interval_s", v)? {
+                v if v < MIN_OUTPUT_INTERVAL_S => Err(invalid(
+                    "output.interval_s",
+                    format!("must be at least {MIN_OUTPUT_INTERVAL_S} s (leave it out to write every step), got {v}"),
+                )),
+                v => Ok(v),
+            })
             .transpose()?;
         let mission = Mission {
             name: self.name.clone(),

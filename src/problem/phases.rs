@@ -29,6 +29,8 @@ pub struct PhaseConfig {
     pub integrator: Option<IntegratorConfig>,
     #[serde(default)]
     pub terminate: bool,
+    /// The flight fails (`time_limit`) if the next phase has not started this long after this one.
+    pub max_duration_s: Option<f64>,
 }
 
 impl ProblemConfig {
@@ -170,6 +172,10 @@ impl ProblemConfig {
                 aero,
                 integrator,
                 terminate: p.terminate,
+                max_duration_s: p
+                    .max_duration_s
+                    .map(|d| super::checks::positive(&format!("{k}.max_duration_s"), d))
+                    .transpose()?,
             });
         }
         Ok((phases, laws))

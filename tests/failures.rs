@@ -1,0 +1,137 @@
+//! Flights that cannot succeed end quickly with a status that says why, exit 1, and their
+//! results written: no vehicle flies underground, no coast waits forever.
+//!
+//! Expected times come from the problem texts (the phase limits) and from Kepler's third law
+//! (T = 2 pi sqrt(a^3 / mu)), not from runs.
+
+use std::process::Command;
+
+const EARTH: &str = "[earth]\nmodel = \"spherical\"\nradius_m = 6378137.0\nmu_m3_s2 = 3.986004418e14\nrotation_rad_s = 0.0\n\n[atmosphere]\nmodel = \"vacuum\"\n";
+
+/// A one-stage vehicle on the pad; `thrust` newtons, 1,000 kg dry, 500 kg propellant, Isp 300 s.
+fn pad(thrust: f64, ignite: bool) -> String {
+    format!(
+        "name = \"pad\"\n{EARTH}\n[launch]\nkind = \"ground\"\nlatitude_deg = 0.0\n\n[vehicle]\n\
+         [[vehicle.stages]]\nname = \"s1\"\ndry_mass_kg = 1000.0\npropellant_mass_kg = 500.0\n\
+         thrust_vac_n = {thrust:?}\nisp_vac_s = 300.0\n\n[[phases]]\nname = \"lift\"\nstart = {{ time_s = 0.0 }}\n\
+         {}steering = {{ law = \"vertical\" }}\n\n[[phases]]\nname = \"end\"\nstart = {{ time_s = 60.0 }}\nterminate = true\n",
+        if ignite { "ignite = [\"s1\"]\n" } else { "" }
+    )
+}
+
+/// Run `ascent CMD` on the text: exit code, stderr, summary.json (null if none), the output folder
+/// (inside the returned temporary folder).
+fn run(
+    text: &str,
+    cmd: &str,
+) -> (Option<i32>, String, serde_json::Value, std::path::PathBuf, tempfile::TempDir) {
+    let dir = tempfile::tempdir().unwrap();
+    let tmp = dir.path();
+    let file = tmp.join("p.toml");
+    std::fs::write(&file, text).unwrap();
+    let out = tmp.join("out");
+    let o = Command::new(env!("CARGO_BIN_EXE_ascent"))
+        .args([cmd, file.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr).into_owned();
+    let summary = std::fs::read_to_string(out.join("summary.json"))
+        .map(|t| serde_json::from_str(&t).unwrap())
+        .unwrap_or(serde_json::Value::Null);
+    (o.status.code(), stderr, summary, out, dir)
+}
+
+fn assert_failed(text: &str, status: &str) -> serde_json::Value {
+    let (code, err, summary, out, _dir) = run(text, "simulate");
+    assert_eq!(code, Some(1), "{err}");
+    assert_eq!(summary["status"], status, "{summary}");
+    assert!(out.join("trajectory.csv").is_file());
+    // Nothing below the ground in what was flown.
+    let rows = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
+    let header: Vec<&str> = rows.lines().next().unwrap().split(',').collect();
+    let h = header.iter().position(|c| *c == "altitude_m").unwrap();
+    for line in rows.lines().skip(1) {
+        let alt: f64 = line.split(',').nth(h).unwrap().parse().unwrap();
+        assert!(alt >= -1e-6, "flew underground: {line}");
+    }
+    summary
+}
+
+#[test]
+fn thrust_below_weight_never_lifts_off() {
+    // 5 kN against 1,500 kg x 9.8 m/s^2 = 14.7 kN.
+    let s = assert_failed(&pad(5000.0, true), "no_liftoff");
+    assert!(s["reason"].as_str().unwrap().contains("does not lift"), "{s}");
+    assert_eq!(s["final"]["time_s"], 0.0);
+}
+
+#[test]
+fn a_vehicle_on_the_pad_with_no_engine_lit_stays_there() {
+    assert_failed(&pad(50_000.0, false), "ground_impact");
+}
+
+#[test]
+fn enough_thrust_lifts_off() {
+    // 50 kN against 14.7 kN: the flight completes at 60 s.
+    let (code, err, s, ..) = run(&pad(50_000.0, true), "simulate");
+    assert_eq!(code, Some(0), "{err}");
+    assert_eq!(s["final"]["time_s"], 60.0);
+}
+
+#[test]
+fn a_drop_from_the_impact_altitude_ends_at_once() {
+    let text = format!(
+        "name = \"drop\"\n{EARTH}\n[launch]\nkind = \"air\"\naltitude_m = 0.0\nspeed_m_s = 0.0\n\n\
+         [vehicle]\npayload_mass_kg = 10.0\n\n[[phases]]\nname = \"fall\"\nstart = {{ time_s = 0.0 }}\n\
+         steering = {{ law = \"vertical\" }}\n\n[[phases]]\nname = \"end\"\nstart = {{ time_s = 30.0 }}\nterminate = true\n"
+    );
+    assert_failed(&text, "ground_impact");
+}
+
+/// A circular orbit of radius 7,000 km waiting for an altitude it never reaches.
+fn coast(extra: &str) -> String {
+    format!(
+        "name = \"coast\"\n{EARTH}\n[launch]\nkind = \"orbit\"\nsemi_major_axis_m = 7.0e6\neccentricity = 0.0\n\n\
+         [vehicle]\npayload_mass_kg = 10.0\n\n[[phases]]\nname = \"coast\"\nstart = {{ time_s = 0.0 }}\n\
+         steering = {{ law = \"prograde\" }}\n{extra}\n[[phases]]\nname = \"high\"\n\
+         start = {{ altitude_m = 2.0e6, direction = \"rising\" }}\nterminate = true\n"
+    )
+}
+
+#[test]
+fn a_coast_waits_at_most_about_one_orbital_period() {
+    let s = assert_failed(&coast(""), "event_unreachable");
+    let period = 2.0 * std::f64::consts::PI * (7.0e6_f64.powi(3) / 3.986004418e14).sqrt();
+    let t = s["final"]["time_s"].as_f64().unwrap();
+    assert!((t - 1.05 * period).abs() < 1e-6 * period, "stopped at {t} s, period {period} s");
+}
+
+#[test]
+fn a_phase_stops_at_its_max_duration() {
+    let s = assert_failed(&coast("max_duration_s = 100.0\n"), "time_limit");
+    assert_eq!(s["final"]["time_s"], 100.0);
+    assert!(s["reason"].as_str().unwrap().contains("max_duration_s of 100 s"), "{s}");
+}
+
+#[test]
+fn an_orbit_start_inside_the_earth_is_bad_input() {
+    let text = coast("").replace("semi_major_axis_m = 7.0e6", "semi_major_axis_m = 6.0e6");
+    let (code, err, _, out, _dir) = run(&text, "simulate");
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("key `launch.semi_major_axis_m`") && err.contains("inside the earth"), "{err}");
+    assert!(!out.exists());
+}
+
+#[test]
+fn an_optimization_whose_start_does_not_fly_writes_that_flight() {
+    let text = pad(5000.0, true)
+        + "\n[optimize]\nobjective = { maximize = \"vehicle.payload_mass_kg\" }\n\
+           variables = [{ path = \"vehicle.payload_mass_kg\", lower = 0.0, upper = 100.0 }]\n\
+           terminal = [{ quantity = \"altitude_m\", min = 1000.0 }]\n";
+    let (code, err, s, out, _dir) = run(&text, "optimize");
+    assert_eq!(code, Some(1), "{err}");
+    assert!(err.contains("does not fly"), "{err}");
+    assert_eq!(s["status"], "no_liftoff", "{s}");
+    assert_eq!(s["optimization"]["status"], "evaluation_failed", "{s}");
+    assert!(out.join("trajectory.csv").is_file() && out.join("report.html").is_file());
+}
