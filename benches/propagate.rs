@@ -1,5 +1,6 @@
-//! Speed benchmarks (criterion): flying whole missions, and the cost of one
-//! finite-difference gradient of the Minotaur V optimization with 1 and 2 rayon threads.
+//! Speed benchmarks (criterion): flying whole missions, one right-hand-side call of the
+//! equations of motion, and the cost of one finite-difference gradient of the Minotaur V
+//! optimization with 1 and 2 rayon threads.
 //!
 //! Run with `cargo bench --bench propagate`. Sample sizes and measurement times are kept
 //! short so the whole run takes a few minutes; results/BENCHMARKS.md records one run.
@@ -8,10 +9,13 @@ use std::hint::black_box;
 use std::path::Path;
 use std::time::Duration;
 
+use ascent::dynamics::{Burning, Segment, State};
+use ascent::integrators::System;
 use ascent::mission;
 use ascent::optimizer::{self, fd, nlp::Nlp, shooting::Shooting};
 use ascent::problem::{self, Problem};
-use criterion::{criterion_group, criterion_main, Criterion};
+use ascent::steering::Steering;
+use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 
 fn load(name: &str) -> Problem {
     let path = Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -48,6 +52,42 @@ fn bench_fly(c: &mut Criterion) {
             b.iter(|| black_box(mission::fly(black_box(&p.mission))))
         });
     }
+    group.finish();
+}
+
+/// The Minotaur stage 1 right-hand side (US 1976 air, Mach table, thrust with back-pressure,
+/// gravity turn) at every integrator step of the first 60 s of the flight.
+fn bench_rhs(c: &mut Criterion) {
+    let p = load("minotaur_v_mto.toml");
+    let mut m = p.mission.clone();
+    m.output_interval_s = None;
+    let states: Vec<(f64, State)> = mission::fly(&m)
+        .records
+        .iter()
+        .filter(|r| r.point.t > 10.0 && r.point.t < 60.0)
+        .map(|r| (r.point.t, r.point.x))
+        .collect();
+    let steering = Steering::GravityTurn;
+    let engines = vec![Burning {
+        engine: &m.vehicle.stages[0].engine,
+        throttle: 1.0,
+        t_start: 0.0,
+        burn_time_before_s: 0.0,
+    }];
+    let seg = Segment::new(&m.env, m.aero.first(), engines, &steering, 10.0);
+    let mut group = c.benchmark_group("rhs");
+    group
+        .sample_size(20)
+        .warm_up_time(Duration::from_secs(1))
+        .measurement_time(Duration::from_secs(3))
+        .throughput(Throughput::Elements(states.len() as u64));
+    group.bench_function(format!("minotaur_stage1_x{}", states.len()), |b| {
+        b.iter(|| {
+            for (t, x) in &states {
+                black_box(seg.rhs(black_box(*t), black_box(x)));
+            }
+        })
+    });
     group.finish();
 }
 
@@ -91,5 +131,5 @@ fn bench_gradient(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench_fly, bench_gradient);
+criterion_group!(benches, bench_fly, bench_rhs, bench_gradient);
 criterion_main!(benches);

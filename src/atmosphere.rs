@@ -150,6 +150,7 @@ const THERMOSPHERE_ROWS: [(f64, f64, f64); 22] = [
 /// eq. 50 below 86 km (where T/M = T_M/M0) and the same formula with the mean molar mass above.
 /// Pressure, density and speed of sound are continuous at 86 km; temperature jumps by
 /// 5e-7 relative there (rounding of Table 8 and of T7 in the standard).
+#[inline]
 pub fn us1976(geometric_altitude_m: f64) -> AirState {
     if geometric_altitude_m < Z7_M {
         homosphere(geometric_altitude_m)
@@ -276,6 +277,8 @@ struct Thermosphere {
     dln_p_dz: Vec<f64>,
     molar_mass: Vec<f64>,
     dmolar_mass_dz: Vec<f64>,
+    /// Kinetic temperature at the top of the standard, held above it.
+    top_temperature_k: f64,
 }
 
 /// Built once from the constant rows; the 86 km knot is the homosphere value there.
@@ -304,6 +307,7 @@ static THERMOSPHERE: LazyLock<Thermosphere> = LazyLock::new(|| {
         z_m,
         molar_mass,
         dmolar_mass_dz,
+        top_temperature_k: kinetic_temperature(Z_TOP_M),
     }
 });
 
@@ -334,7 +338,11 @@ fn thermosphere(z: f64) -> AirState {
             ),
         )
     };
-    let t = kinetic_temperature(if z > Z_TOP_M { Z_TOP_M } else { z });
+    let t = if z > Z_TOP_M {
+        th.top_temperature_k
+    } else {
+        kinetic_temperature(z)
+    };
     let p = ln_p.exp();
     AirState {
         density_kg_m3: ideal_gas_density(p, molar_mass, t),

@@ -2,6 +2,8 @@
 //!
 //! [`State`]: radial and horizontal inertial velocity, radius, downrange angle, mass.
 
+use std::cell::RefCell;
+
 use crate::atmosphere::{AirState, Atmosphere};
 use crate::earth::{Earth, G0};
 use crate::integrators::{System, Vector};
@@ -58,10 +60,30 @@ pub struct Plane {
 /// Where along the plane the vehicle is.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Geometry {
-    /// Geocentric latitude (rad).
+    /// Geocentric latitude (rad), its sine and cosine.
     pub lat: f64,
+    pub sin_lat: f64,
+    pub cos_lat: f64,
+    /// Sine and cosine of the plane's local azimuth.
     pub sin_az: f64,
     pub cos_az: f64,
+    /// cos i = cos(lat0) sin(az0), the same all along the plane.
+    pub cos_i: f64,
+}
+
+impl Geometry {
+    /// At latitude `lat` with the azimuth's sine and cosine.
+    fn at(lat: f64, sin_az: f64, cos_az: f64, cos_i: f64) -> Geometry {
+        let (sin_lat, cos_lat) = lat.sin_cos();
+        Geometry {
+            lat,
+            sin_lat,
+            cos_lat,
+            sin_az,
+            cos_az,
+            cos_i,
+        }
+    }
 }
 
 impl Plane {
@@ -69,27 +91,53 @@ impl Plane {
     pub fn cos_inclination(&self) -> f64 {
         self.lat0.cos() * self.az0.sin()
     }
+}
 
-    /// Sub-vehicle latitude and local azimuth of the plane after a downrange angle nu (docs/physics.md §2).
-    pub fn geometry(&self, nu: f64) -> Geometry {
-        let (sl0, cl0) = self.lat0.sin_cos();
-        let (sa0, ca0) = self.az0.sin_cos();
-        let (sn, cn) = nu.sin_cos();
-        let sin_lat = (sl0 * cn + cl0 * ca0 * sn).clamp(-1.0, 1.0);
-        let lat = sin_lat.asin();
-        let cl = lat.cos();
-        if cl < 1e-12 {
-            return Geometry {
-                lat,
-                sin_az: sa0,
-                cos_az: ca0,
-            };
+/// The plane's launch latitude and azimuth as sines and cosines, from which the geometry after
+/// any downrange angle follows with one sine and cosine of it (docs/physics.md §2).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Frame {
+    sin_lat0: f64,
+    cos_lat0: f64,
+    sin_az0: f64,
+    cos_az0: f64,
+    /// The geometry at launch, used all along a flat earth.
+    launch: Geometry,
+    flat: bool,
+}
+
+impl Frame {
+    pub fn new(plane: &Plane, flat: bool) -> Frame {
+        let (sin_lat0, cos_lat0) = plane.lat0.sin_cos();
+        let (sin_az0, cos_az0) = plane.az0.sin_cos();
+        Frame {
+            sin_lat0,
+            cos_lat0,
+            sin_az0,
+            cos_az0,
+            launch: Geometry::at(plane.lat0, sin_az0, cos_az0, cos_lat0 * sin_az0),
+            flat,
         }
-        // sin Az = cos i / cos lat; cos Az = t . north / cos lat with t the in-plane horizontal.
+    }
+
+    /// Sub-vehicle latitude and local azimuth after a downrange angle nu (docs/physics.md §2).
+    pub fn geometry(&self, nu: f64) -> Geometry {
+        if self.flat {
+            return self.launch;
+        }
+        let (sl0, cl0, sa0, ca0) = (self.sin_lat0, self.cos_lat0, self.sin_az0, self.cos_az0);
+        let (sn, cn) = nu.sin_cos();
+        // sin(lat) = z . u, u the launch radial direction turned by nu about the plane's normal.
+        let sin_lat = (sl0 * cn + cl0 * ca0 * sn).clamp(-1.0, 1.0);
+        let g = Geometry::at(sin_lat.asin(), sa0, ca0, self.launch.cos_i);
+        if g.cos_lat < 1e-12 {
+            return g;
+        }
+        // sin Az = cos i / cos lat; cos Az = (z . t) / cos lat, t the in-plane horizontal.
         Geometry {
-            lat,
-            sin_az: cl0 * sa0 / cl,
-            cos_az: (cn * ca0 * cl0 - sn * sl0) / cl,
+            sin_az: g.cos_i / g.cos_lat,
+            cos_az: (cn * ca0 * cl0 - sn * sl0) / g.cos_lat,
+            ..g
         }
     }
 }
@@ -120,28 +168,21 @@ pub struct Environment {
 }
 
 impl Environment {
-    pub fn geometry(&self, nu: f64) -> Geometry {
-        if self.earth.is_flat() {
-            let (sin_az, cos_az) = self.plane.az0.sin_cos();
-            return Geometry {
-                lat: self.plane.lat0,
-                sin_az,
-                cos_az,
-            };
-        }
-        self.plane.geometry(nu)
+    /// The flight plane's frame.
+    pub fn frame(&self) -> Frame {
+        Frame::new(&self.plane, self.earth.is_flat())
     }
 
-    pub fn altitude(&self, r: f64, lat: f64) -> f64 {
-        r - self.earth.surface_radius(lat)
+    pub fn altitude(&self, r: f64, geo: &Geometry) -> f64 {
+        r - self.earth.surface_radius_from_sin(geo.sin_lat)
     }
 
     /// Air-relative velocity: (radial, in-plane horizontal, out-of-plane), docs/physics.md §2.
     pub fn air_velocity(&self, x: &State, geo: &Geometry, altitude_m: f64) -> (f64, f64, f64) {
         let w = self.earth.rotation_rad_s * x.r_m;
         // Atmosphere: in-plane omega r cos i, out-of-plane -omega r cos(lat) cos(Az).
-        let atm_in = w * self.plane.cos_inclination();
-        let atm_out = -w * geo.lat.cos() * geo.cos_az;
+        let atm_in = w * geo.cos_i;
+        let atm_out = -w * geo.cos_lat * geo.cos_az;
         let (wind_in, wind_out) = match &self.wind {
             None => (0.0, 0.0),
             Some(wind) => {
@@ -182,6 +223,10 @@ pub struct Segment<'a> {
     pub steering: &'a Steering,
     /// Time the steering law was engaged.
     pub steering_start_s: f64,
+    frame: Frame,
+    /// The last (t, x) evaluated and its forces: an integrator step's end state is also the next
+    /// step's first stage, the event functions' and the output's point.
+    last: RefCell<Option<(f64, State, Forces)>>,
 }
 
 /// Forces and kinematics at one instant (everything the EOM needs).
@@ -192,7 +237,6 @@ pub struct Forces {
     pub air: AirState,
     pub air_speed_m_s: f64,
     pub air_flight_path_angle_rad: f64,
-    pub flight_path_angle_rad: f64,
     pub pitch_rad: f64,
     pub alpha_rad: f64,
     pub q_pa: f64,
@@ -202,6 +246,15 @@ pub struct Forces {
     pub drag_n: f64,
     pub lift_n: f64,
     pub gravity: (f64, f64),
+}
+
+impl Forces {
+    /// Body-axis specific force in g: thrust minus the axial parts of drag and lift.
+    pub fn axial_accel_g(&self, mass_kg: f64) -> f64 {
+        let axial =
+            self.thrust_n - self.drag_n * self.alpha_rad.cos() + self.lift_n * self.alpha_rad.sin();
+        axial / (mass_kg * G0)
+    }
 }
 
 /// All derived quantities of a flight point (outputs, events, constraints).
@@ -214,28 +267,72 @@ pub struct Point {
     pub axial_accel_g: f64,
 }
 
-impl Segment<'_> {
+/// Same bits in every component.
+fn same_state(a: &State, b: &State) -> bool {
+    (0..State::DIM).all(|i| a.component(i).to_bits() == b.component(i).to_bits())
+}
+
+impl<'a> Segment<'a> {
+    pub fn new(
+        env: &'a Environment,
+        aero: Option<&'a Aero>,
+        engines: Vec<Burning<'a>>,
+        steering: &'a Steering,
+        steering_start_s: f64,
+    ) -> Segment<'a> {
+        Segment {
+            env,
+            aero,
+            engines,
+            steering,
+            steering_start_s,
+            frame: env.frame(),
+            last: RefCell::new(None),
+        }
+    }
+
+    /// The flight plane's frame.
+    pub fn frame(&self) -> &Frame {
+        &self.frame
+    }
+
+    /// Forces at (t, x); a repeated (t, x) returns the remembered result.
     pub fn forces(&self, t: f64, x: &State) -> Forces {
+        self.with_forces(t, x, |f| *f)
+    }
+
+    /// `use_forces` applied to the forces at (t, x), remembered or evaluated.
+    fn with_forces<R>(&self, t: f64, x: &State, use_forces: impl FnOnce(&Forces) -> R) -> R {
+        if let Some((t0, x0, f)) = &*self.last.borrow() {
+            if t0.to_bits() == t.to_bits() && same_state(x0, x) {
+                return use_forces(f);
+            }
+        }
+        let mut last = self.last.borrow_mut();
+        let (_, _, f) = last.insert((t, *x, self.evaluate(t, x)));
+        use_forces(f)
+    }
+
+    fn evaluate(&self, t: f64, x: &State) -> Forces {
         let env = self.env;
-        let geometry = env.geometry(x.nu_rad);
-        let altitude_m = env.altitude(x.r_m, geometry.lat);
+        let geometry = self.frame.geometry(x.nu_rad);
+        let altitude_m = env.altitude(x.r_m, &geometry);
         let air = env.atmosphere.at(altitude_m);
         let (ar, ah, ao) = env.air_velocity(x, &geometry, altitude_m);
         let air_speed = (ar * ar + ah * ah + ao * ao).sqrt();
-        let flight_path_angle_rad = x.vr_m_s.atan2(x.vv_m_s);
         // In-plane direction of the air-relative velocity; at rest relative to the air use the inertial one.
         let air_fpa = if ar * ar + ah * ah > 1e-18 {
             ar.atan2(ah)
         } else {
-            flight_path_angle_rad
+            x.vr_m_s.atan2(x.vv_m_s)
         };
         let pitch_rad = self.steering.pitch(&SteeringInput {
             elapsed_s: t - self.steering_start_s,
             nu_rad: x.nu_rad,
-            flight_path_angle_rad,
+            vr_m_s: x.vr_m_s,
+            vv_m_s: x.vv_m_s,
             air_flight_path_angle_rad: air_fpa,
             altitude_m,
-            speed_m_s: (x.vr_m_s * x.vr_m_s + x.vv_m_s * x.vv_m_s).sqrt(),
         });
         let alpha_rad = wrap_angle(pitch_rad - air_fpa);
         let q_pa = 0.5 * air.density_kg_m3 * air_speed * air_speed;
@@ -260,7 +357,6 @@ impl Segment<'_> {
             air,
             air_speed_m_s: air_speed,
             air_flight_path_angle_rad: air_fpa,
-            flight_path_angle_rad,
             pitch_rad,
             alpha_rad,
             q_pa,
@@ -269,7 +365,7 @@ impl Segment<'_> {
             mass_flow_kg_s,
             drag_n,
             lift_n,
-            gravity: env.earth.gravity(x.r_m, geometry.lat),
+            gravity: env.earth.gravity(x.r_m, geometry.sin_lat, geometry.cos_lat),
         }
     }
 
@@ -277,14 +373,12 @@ impl Segment<'_> {
     pub fn point(&self, t: f64, x: &State) -> Point {
         let f = self.forces(t, x);
         let orbit = orbit::elements(self.env.earth.mu_m3_s2, x.r_m, x.vr_m_s, x.vv_m_s);
-        // Body-axis specific force: thrust minus the axial part of drag and lift.
-        let axial = f.thrust_n - f.drag_n * f.alpha_rad.cos() + f.lift_n * f.alpha_rad.sin();
         Point {
             t,
             x: *x,
             f,
             orbit,
-            axial_accel_g: axial / (x.mass_kg * G0),
+            axial_accel_g: f.axial_accel_g(x.mass_kg),
         }
     }
 }
@@ -297,10 +391,21 @@ fn wrap_angle(a: f64) -> f64 {
 
 impl System<State> for Segment<'_> {
     fn rhs(&self, t: f64, x: &State) -> State {
-        let f = self.forces(t, x);
+        self.with_forces(t, x, |f| self.derivative(x, f))
+    }
+}
+
+impl Segment<'_> {
+    /// dX/dt from the forces at X (docs/physics.md §1).
+    fn derivative(&self, x: &State, f: &Forces) -> State {
         let (l, d, th, m) = (f.lift_n, f.drag_n, f.thrust_n, x.mass_kg);
         let (sg, cg) = f.air_flight_path_angle_rad.sin_cos();
-        let (st, ct) = f.pitch_rad.sin_cos();
+        // Without thrust its direction does not matter; along the air path it is the air path's.
+        let (st, ct) = if th == 0.0 || f.pitch_rad == f.air_flight_path_angle_rad {
+            (sg, cg)
+        } else {
+            f.pitch_rad.sin_cos()
+        };
         let (g_up, g_north) = f.gravity;
         // Lift and drag in (radial, horizontal): L(cos g, -sin g), D(-sin g, -cos g) on the air-relative path.
         let a_r = (l * cg - d * sg + th * st) / m + g_up;
@@ -330,26 +435,51 @@ impl System<State> for Segment<'_> {
 mod tests {
     use super::*;
 
+    fn frame(lat0: f64, az0: f64) -> Frame {
+        Frame::new(&Plane { lat0, az0 }, false)
+    }
+
     #[test]
     fn latitude_along_due_north_plane_is_nu() {
-        let p = Plane {
-            lat0: 0.0,
-            az0: 0.0,
-        };
-        let g = p.geometry(0.3);
+        let g = frame(0.0, 0.0).geometry(0.3);
         assert!((g.lat - 0.3).abs() < 1e-15);
         assert!((g.cos_az - 1.0).abs() < 1e-12);
     }
 
     #[test]
     fn geometry_azimuth_is_unit() {
-        let p = Plane {
-            lat0: 0.6,
-            az0: 1.1,
-        };
         for nu in [0.0, 0.4, 1.3, 2.9] {
-            let g = p.geometry(nu);
+            let g = frame(0.6, 1.1).geometry(nu);
             assert!((g.sin_az.powi(2) + g.cos_az.powi(2) - 1.0).abs() < 1e-12);
+            assert!((g.sin_lat.powi(2) + g.cos_lat.powi(2) - 1.0).abs() < 1e-15);
+        }
+    }
+
+    #[test]
+    fn geometry_matches_the_great_circle_in_three_dimensions() {
+        // Earth-fixed axes at t = 0: x through the launch meridian, z the spin axis.
+        let dot = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+        for (lat0, az0) in [(0.5, 1.2), (-0.9, 2.5), (0.1, -0.7), (1.3, 0.2)] {
+            let (sl, cl) = f64::sin_cos(lat0);
+            let (sa, ca) = f64::sin_cos(az0);
+            let r0 = [cl, 0.0, sl];
+            let h0 = [-sl * ca, sa, cl * ca];
+            for nu in [0.0, 0.7, 2.0, 4.0] {
+                let (sn, cn) = f64::sin_cos(nu);
+                let u: [f64; 3] = std::array::from_fn(|k| cn * r0[k] + sn * h0[k]);
+                let t: [f64; 3] = std::array::from_fn(|k| -sn * r0[k] + cn * h0[k]);
+                let lat = u[2].asin();
+                let north = [
+                    -lat.sin() * u[0] / lat.cos(),
+                    -lat.sin() * u[1] / lat.cos(),
+                    lat.cos(),
+                ];
+                let east = [-u[1] / lat.cos(), u[0] / lat.cos(), 0.0];
+                let g = frame(lat0, az0).geometry(nu);
+                assert!((g.lat - lat).abs() < 1e-14);
+                assert!((g.cos_az - dot(t, north)).abs() < 1e-14);
+                assert!((g.sin_az - dot(t, east)).abs() < 1e-14);
+            }
         }
     }
 }

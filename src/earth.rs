@@ -26,11 +26,13 @@ pub struct Earth {
 }
 
 impl Earth {
+    #[inline]
     pub fn is_flat(&self) -> bool {
         matches!(self.shape, Shape::Flat { .. })
     }
 
     /// Equatorial (or spherical) radius: the J2 reference radius.
+    #[inline]
     pub fn reference_radius(&self) -> f64 {
         match self.shape {
             Shape::Spherical { radius_m } | Shape::Flat { radius_m, .. } => radius_m,
@@ -43,6 +45,12 @@ impl Earth {
 
     /// Surface radius at geocentric latitude `lat`.
     pub fn surface_radius(&self, lat: f64) -> f64 {
+        self.surface_radius_from_sin(lat.sin())
+    }
+
+    /// Surface radius at the geocentric latitude whose sine is `sin_lat`.
+    #[inline]
+    pub fn surface_radius_from_sin(&self, sin_lat: f64) -> f64 {
         match self.shape {
             Shape::Spherical { radius_m } | Shape::Flat { radius_m, .. } => radius_m,
             Shape::Oblate {
@@ -51,13 +59,15 @@ impl Earth {
             } => {
                 // R = a / sqrt(1 + e^2/(1-e^2) sin^2(lat)), e^2 = 1 - (b/a)^2 (docs/physics.md §1).
                 let e2 = 1.0 - (b / a).powi(2);
-                a / (1.0 + e2 / (1.0 - e2) * lat.sin().powi(2)).sqrt()
+                a / (1.0 + e2 / (1.0 - e2) * sin_lat.powi(2)).sqrt()
             }
         }
     }
 
-    /// Gravitational acceleration (radial up, north) at radius r and geocentric latitude lat.
-    pub fn gravity(&self, r: f64, lat: f64) -> (f64, f64) {
+    /// Gravitational acceleration (radial up, north) at radius r and the geocentric latitude
+    /// whose sine and cosine are `s`, `c`.
+    #[inline]
+    pub fn gravity(&self, r: f64, s: f64, c: f64) -> (f64, f64) {
         if let Shape::Flat { gravity_m_s2, .. } = self.shape {
             return (-gravity_m_s2, 0.0);
         }
@@ -67,7 +77,6 @@ impl Earth {
         }
         // Gradient of mu/r [1 - J2 (Re/r)^2 P2(sin lat)] (Vallado, eq. 8-21, radial and latitudinal parts).
         let k = self.j2 * (self.reference_radius() / r).powi(2);
-        let (s, c) = lat.sin_cos();
         (
             -g * (1.0 - 1.5 * k * (3.0 * s * s - 1.0)),
             -3.0 * g * k * s * c,
@@ -91,7 +100,7 @@ mod tests {
             rotation_rad_s: 7.292115e-5,
             j2: 0.00108262982,
         };
-        let (gr, gn) = earth.gravity(6378137.0 + 30000.0 * 0.3048, 0.0);
+        let (gr, gn) = earth.gravity(6378137.0 + 30000.0 * 0.3048, 0.0, 1.0);
         assert!((-gr / 0.3048 - 32.10653595).abs() < 1e-7);
         assert_eq!(gn, 0.0);
     }

@@ -62,6 +62,7 @@ impl Table1 {
     }
 
     /// Piecewise-linear interpolation, clamped outside the range.
+    #[inline]
     pub fn linear(&self, x: f64) -> f64 {
         let b = bracket(&self.x, x);
         lerp(self.y[b.lo], self.y[b.hi], b.t)
@@ -120,6 +121,7 @@ impl Table2 {
     }
 
     /// Bilinear interpolation, each axis clamped to its range.
+    #[inline]
     pub fn bilinear(&self, x: f64, y: f64) -> f64 {
         let bx = bracket(&self.x, x);
         let by = bracket(&self.y, y);
@@ -142,6 +144,7 @@ pub(crate) struct Bracket {
 /// Brackets `x` in non-empty, strictly increasing `xs`; clamps outside (then `lo == hi`).
 ///
 /// A NaN query lands in the first segment with `t = NaN`, so NaN propagates.
+#[inline]
 pub(crate) fn bracket(xs: &[f64], x: f64) -> Bracket {
     let last = xs.len().saturating_sub(1);
     if last == 0 || x <= xs[0] {
@@ -164,11 +167,13 @@ pub(crate) fn bracket(xs: &[f64], x: f64) -> Bracket {
 }
 
 /// Linear blend of `a` and `b` at fraction `t`.
+#[inline]
 fn lerp(a: f64, b: f64, t: f64) -> f64 {
     a + t * (b - a)
 }
 
 /// Cubic Hermite on one interval of width `h` at fraction `t`, from end values and slopes.
+#[inline]
 pub(crate) fn hermite(t: f64, h: f64, y: [f64; 2], dydx: [f64; 2]) -> f64 {
     // Cubic Hermite basis functions (de Boor, A Practical Guide to Splines, ch. IV).
     let t2 = t * t;

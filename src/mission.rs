@@ -1,6 +1,6 @@
 //! The mission sequence: phases started by events, their actions, and the flight runner.
 
-use crate::dynamics::{Burning, Environment, Point, Segment, State};
+use crate::dynamics::{Burning, Environment, Forces, Point, Segment, State};
 use crate::integrators::{self, Direction, Event, IntegrationError, Settings, Stop};
 use crate::quantity::Quantity;
 use crate::steering::Steering;
@@ -150,15 +150,15 @@ pub struct Peaks {
 }
 
 impl Peaks {
-    fn add(&mut self, p: &Point) {
-        if p.f.q_pa > self.max_q_pa {
-            self.max_q_pa = p.f.q_pa;
-            self.max_q_time_s = p.t;
+    fn add(&mut self, t: f64, x: &State, f: &Forces) {
+        if f.q_pa > self.max_q_pa {
+            self.max_q_pa = f.q_pa;
+            self.max_q_time_s = t;
         }
-        if p.f.air_speed_m_s > MIN_AIR_SPEED_FOR_ALPHA_M_S {
-            self.max_alpha_deg = self.max_alpha_deg.max(p.f.alpha_rad.to_degrees().abs());
+        if f.air_speed_m_s > MIN_AIR_SPEED_FOR_ALPHA_M_S {
+            self.max_alpha_deg = self.max_alpha_deg.max(f.alpha_rad.to_degrees().abs());
         }
-        self.max_axial_accel_g = self.max_axial_accel_g.max(p.axial_accel_g);
+        self.max_axial_accel_g = self.max_axial_accel_g.max(f.axial_accel_g(x.mass_kg));
     }
 }
 
@@ -308,16 +308,17 @@ impl<'m> Runner<'m> {
                 burn_time_before_s: s.burn_time_s,
             })
             .collect();
-        Segment {
-            env: &m.env,
-            aero: match self.s.aero {
-                AeroChoice::Off => None,
-                AeroChoice::Model(i) => Some(&m.aero[i]),
-            },
+        let aero = match self.s.aero {
+            AeroChoice::Off => None,
+            AeroChoice::Model(i) => Some(&m.aero[i]),
+        };
+        Segment::new(
+            &m.env,
+            aero,
             engines,
-            steering: &self.s.steering,
-            steering_start_s: self.s.steering_start_s,
-        }
+            &self.s.steering,
+            self.s.steering_start_s,
+        )
     }
 
     fn record(&mut self, p: Point) {
@@ -328,7 +329,7 @@ impl<'m> Runner<'m> {
             _ => 0.0,
         };
         self.flight.downrange_m.push(dr);
-        self.flight.peaks.add(&p);
+        self.flight.peaks.add(p.t, &p.x, &p.f);
         self.flight.records.push(Record {
             phase: self.s.phase,
             point: p,
@@ -563,8 +564,12 @@ impl<'m> Runner<'m> {
             }) => Some((*quantity, *value, *direction)),
             _ => None,
         };
+        // Orbit elements are computed only for the quantities that need them.
         let trigger_g = |t: f64, x: &State| match crossing {
-            Some((q, v, _)) => q.value(&seg.point(t, x), surface) - v,
+            Some((q, v, _)) => match q.local_value(t, x, &seg.forces(t, x)) {
+                Some(value) => value - v,
+                None => q.value(&seg.point(t, x), surface) - v,
+            },
             None => 1.0,
         };
         let mut events = vec![Event {
@@ -606,7 +611,7 @@ impl<'m> Runner<'m> {
             &mut |step| match interval {
                 None => rows.push(seg.point(step.t1, &step.x1)),
                 Some(dt) => {
-                    peaks.add(&seg.point(step.t1, &step.x1));
+                    peaks.add(step.t1, &step.x1, &seg.forces(step.t1, &step.x1));
                     while next_sample < step.t1 {
                         rows.push(seg.point(next_sample, &step.state_at(next_sample)));
                         next_sample += dt;
@@ -670,9 +675,9 @@ impl<'m> Runner<'m> {
         let env = &m.env;
         let x0 = self.s.x;
         let (s_el, c_el) = rail.elevation_rad.sin_cos();
-        let geo = env.geometry(x0.nu_rad);
-        let h0 = env.altitude(x0.r_m, geo.lat);
-        let g = -env.earth.gravity(x0.r_m, geo.lat).0;
+        let geo = seg.frame().geometry(x0.nu_rad);
+        let h0 = env.altitude(x0.r_m, &geo);
+        let g = -env.earth.gravity(x0.r_m, geo.sin_lat, geo.cos_lat).0;
         // Rail state: [speed along the rail, distance along it, mass].
         let rhs = |t: f64, y: &[f64; 3]| -> [f64; 3] {
             let h = h0 + y[1] * s_el;

@@ -62,7 +62,7 @@ pub struct Summary {
 /// Great-circle distance (m) from the launch site, which turns with the earth, to the sub-vehicle point.
 pub fn ground_downrange_m(m: &Mission, p: &Point) -> f64 {
     let earth = &m.env.earth;
-    let surface = earth.surface_radius(p.f.geometry.lat);
+    let surface = earth.surface_radius_from_sin(p.f.geometry.sin_lat);
     if earth.is_flat() {
         return earth.reference_radius() * p.x.nu_rad;
     }

@@ -1,6 +1,6 @@
 //! Named flight quantities: what events, constraints and outputs refer to.
 
-use crate::dynamics::Point;
+use crate::dynamics::{Forces, Point, State};
 
 macro_rules! quantities {
     ($($variant:ident => $name:literal),* $(,)?) => {
@@ -56,37 +56,48 @@ quantities! {
 impl Quantity {
     /// Value at a flight point. `surface_radius_m` converts radii to altitudes.
     pub fn value(self, p: &Point, surface_radius_m: f64) -> f64 {
-        let f = &p.f;
+        if let Some(v) = self.local_value(p.t, &p.x, &p.f) {
+            return v;
+        }
+        let o = &p.orbit;
         match self {
-            Quantity::Time => p.t,
+            Quantity::SemiMajorAxis => o.a_m,
+            Quantity::Eccentricity => o.e,
+            Quantity::ApogeeRadius => o.apoapsis_radius_m,
+            Quantity::PerigeeRadius => o.periapsis_radius_m,
+            Quantity::ApogeeAltitude => o.apoapsis_radius_m - surface_radius_m,
+            Quantity::PerigeeAltitude => o.periapsis_radius_m - surface_radius_m,
+            Quantity::TrueAnomaly => o.true_anomaly_rad.to_degrees(),
+            Quantity::TimeToApogee => o.time_to_apoapsis_s,
+            _ => unreachable!("{} is a local quantity", self.name()),
+        }
+    }
+
+    /// Value from the time, state and forces alone; `None` for the orbit elements.
+    pub fn local_value(self, t: f64, x: &State, f: &Forces) -> Option<f64> {
+        Some(match self {
+            Quantity::Time => t,
             Quantity::Altitude => f.altitude_m,
-            Quantity::Radius => p.x.r_m,
-            Quantity::DownrangeAngle => p.x.nu_rad.to_degrees(),
-            Quantity::Vr => p.x.vr_m_s,
-            Quantity::Vv => p.x.vv_m_s,
-            Quantity::Speed => p.x.vr_m_s.hypot(p.x.vv_m_s),
+            Quantity::Radius => x.r_m,
+            Quantity::DownrangeAngle => x.nu_rad.to_degrees(),
+            Quantity::Vr => x.vr_m_s,
+            Quantity::Vv => x.vv_m_s,
+            Quantity::Speed => x.vr_m_s.hypot(x.vv_m_s),
             Quantity::AirSpeed => f.air_speed_m_s,
-            Quantity::FlightPathAngle => f.flight_path_angle_rad.to_degrees(),
+            Quantity::FlightPathAngle => x.vr_m_s.atan2(x.vv_m_s).to_degrees(),
             Quantity::AirFlightPathAngle => f.air_flight_path_angle_rad.to_degrees(),
             Quantity::Pitch => f.pitch_rad.to_degrees(),
             Quantity::Alpha => f.alpha_rad.to_degrees(),
             Quantity::Mach => f.mach,
             Quantity::DynamicPressure => f.q_pa,
             Quantity::QAlpha => f.q_pa * f.alpha_rad.to_degrees().abs(),
-            Quantity::Mass => p.x.mass_kg,
+            Quantity::Mass => x.mass_kg,
             Quantity::Thrust => f.thrust_n,
             Quantity::Drag => f.drag_n,
             Quantity::Lift => f.lift_n,
-            Quantity::AxialAccel => p.axial_accel_g,
-            Quantity::SemiMajorAxis => p.orbit.a_m,
-            Quantity::Eccentricity => p.orbit.e,
-            Quantity::ApogeeRadius => p.orbit.apoapsis_radius_m,
-            Quantity::PerigeeRadius => p.orbit.periapsis_radius_m,
-            Quantity::ApogeeAltitude => p.orbit.apoapsis_radius_m - surface_radius_m,
-            Quantity::PerigeeAltitude => p.orbit.periapsis_radius_m - surface_radius_m,
-            Quantity::TrueAnomaly => p.orbit.true_anomaly_rad.to_degrees(),
-            Quantity::TimeToApogee => p.orbit.time_to_apoapsis_s,
-        }
+            Quantity::AxialAccel => f.axial_accel_g(x.mass_kg),
+            _ => return None,
+        })
     }
 }
 

@@ -10,10 +10,17 @@ pub struct SteeringInput {
     pub elapsed_s: f64,
     /// Downrange angle (rad): the local horizontal has turned by it since launch.
     pub nu_rad: f64,
-    pub flight_path_angle_rad: f64,
+    /// Radial and horizontal inertial velocity.
+    pub vr_m_s: f64,
+    pub vv_m_s: f64,
     pub air_flight_path_angle_rad: f64,
     pub altitude_m: f64,
-    pub speed_m_s: f64,
+}
+
+impl SteeringInput {
+    fn flight_path_angle_rad(&self) -> f64 {
+        self.vr_m_s.atan2(self.vv_m_s)
+    }
 }
 
 /// Independent variable of a pitch table.
@@ -75,7 +82,7 @@ impl Steering {
                 let v = match variable {
                     TableVariable::ElapsedTime => s.elapsed_s,
                     TableVariable::Altitude => s.altitude_m,
-                    TableVariable::Speed => s.speed_m_s,
+                    TableVariable::Speed => (s.vr_m_s * s.vr_m_s + s.vv_m_s * s.vv_m_s).sqrt(),
                 };
                 lookup(table, v, *cubic)
             }
@@ -89,8 +96,8 @@ impl Steering {
                 (a + b * s.elapsed_s).atan2(c + d * s.elapsed_s)
             }
             Steering::InertialFixed { pitch_rad } => pitch_rad - s.nu_rad,
-            Steering::Prograde => s.flight_path_angle_rad,
-            Steering::Retrograde => s.flight_path_angle_rad + std::f64::consts::PI,
+            Steering::Prograde => s.flight_path_angle_rad(),
+            Steering::Retrograde => s.flight_path_angle_rad() + std::f64::consts::PI,
         }
     }
 }
@@ -111,10 +118,10 @@ mod tests {
         SteeringInput {
             elapsed_s: t,
             nu_rad: 0.1,
-            flight_path_angle_rad: 0.3,
+            vr_m_s: 150.0,
+            vv_m_s: 480.0,
             air_flight_path_angle_rad: 0.35,
             altitude_m: 1e4,
-            speed_m_s: 500.0,
         }
     }
 

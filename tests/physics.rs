@@ -42,7 +42,7 @@ fn seed_airspeed(speed: f64, gamma_deg: f64, az_deg: f64) -> f64 {
         nu_rad: 0.0,
         mass_kg: 1.0,
     };
-    let geo = env.geometry(0.0);
+    let geo = env.frame().geometry(0.0);
     let (a, b, c) = env.air_velocity(&x, &geo, 10_000.0);
     (a * a + b * b + c * c).sqrt()
 }
