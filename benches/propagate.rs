@@ -17,10 +17,13 @@ use ascent::problem::{self, Problem};
 use ascent::steering::Steering;
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 
+/// A problem file under `problems/`, or under `benches/data/` for a name starting with `bench:`.
 fn load(name: &str) -> Problem {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("problems")
-        .join(name);
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let path = match name.strip_prefix("bench:") {
+        Some(file) => root.join("benches/data").join(file),
+        None => root.join("problems").join(name),
+    };
     problem::load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
@@ -45,7 +48,7 @@ fn bench_fly(c: &mut Criterion) {
         .sample_size(10)
         .warm_up_time(Duration::from_secs(1))
         .measurement_time(Duration::from_secs(5));
-    for name in ["minotaur_v_mto.toml", "v2.toml"] {
+    for name in ["minotaur_v_mto.toml", "v2.toml", "bench:delta3_like.toml"] {
         let p = load(name);
         report_steps(name, &p);
         group.bench_function(name, |b| {
