@@ -38,7 +38,8 @@ pub struct TerminalConstraint {
     pub scale: f64,
 }
 
-/// A path limit, enforced per phase as the largest value over the phase's integrator steps.
+/// A path limit, enforced per phase on a smooth upper envelope (Kreisselmeier-Steinhauser) of its
+/// values at the phase's integrator steps.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PathConstraint {
     pub quantity: Quantity,

@@ -41,6 +41,24 @@ pub enum ShootingError {
     Flight(String),
 }
 
+/// Sharpness of the path-limit aggregate, per unit of the constraint's scale: the aggregate lies
+/// between the largest sample and that plus ln(samples near it) / rho.
+const KS_RHO: f64 = 100.0;
+
+/// Kreisselmeier-Steinhauser envelope of samples, max g + ln(sum exp(rho (g - max g))) / rho
+/// (Kreisselmeier & Steinhauser 1979): smooth where the largest sample changes, never below it;
+/// -1 (inactive) without samples.
+fn ks_max(g: &[f64], rho: f64) -> f64 {
+    if g.iter().any(|x| x.is_nan()) {
+        return f64::NAN;
+    }
+    let top = g.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    if !top.is_finite() {
+        return if g.is_empty() { -1.0 } else { top };
+    }
+    top + g.iter().map(|&x| (rho * (x - top)).exp()).sum::<f64>().ln() / rho
+}
+
 /// 0 below 0, 1 above 1, C1 in between (3s^2 - 2s^3).
 fn smooth_step(s: f64) -> f64 {
     let s = s.clamp(0.0, 1.0);
@@ -149,24 +167,20 @@ impl Shooting {
             }
         }
         for c in &self.path {
-            let mut worst = vec![-1.0_f64; self.phases];
+            let mut samples: Vec<Vec<f64>> = vec![Vec::new(); self.phases];
             for r in &flight.records {
                 // The "while q above" gate ramps in smoothly over +/-20 % of its threshold, so a
                 // point crossing it does not make the constraint jump.
                 let w = c
                     .while_q_above_pa
                     .map_or(1.0, |q| smooth_step((r.point.f.q_pa / q - 0.8) / 0.4));
-                if w == 0.0 {
-                    continue;
-                }
                 let mut v = c.quantity.value(&r.point, surface);
                 if c.absolute {
                     v = v.abs();
                 }
-                let g = w * (v - c.max) / c.scale - (1.0 - w);
-                worst[r.phase] = worst[r.phase].max(g);
+                samples[r.phase].push(w * (v - c.max) / c.scale - (1.0 - w));
             }
-            ineq.extend(worst);
+            ineq.extend(samples.iter().map(|g| ks_max(g, KS_RHO)));
         }
         Ok((objective, eq, ineq))
     }
