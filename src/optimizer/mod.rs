@@ -98,34 +98,10 @@ pub fn optimize_checkpointed(
 
 /// Short machine name of an SQP status.
 pub fn status_name(s: &SqpStatus) -> &'static str {
-    match s {
-        SqpStatus::Converged => "converged",
-        SqpStatus::IterationLimit => "iteration_limit",
-        SqpStatus::Infeasible { .. } => "infeasible",
-        SqpStatus::EvaluationFailed { .. } => "evaluation_failed",
-        SqpStatus::LineSearchFailed { .. } => "line_search_failed",
-        SqpStatus::QpFailed { .. } => "qp_failed",
-    }
+    s.name()
 }
 
 /// `history.csv`: one row per iteration.
 pub fn history_csv(history: &[IterRecord]) -> Vec<u8> {
-    let mut out = String::from(
-        "iteration,objective,max_violation,kkt_optimality,step,merit,penalty,elastic,evaluations\n",
-    );
-    for r in history {
-        out.push_str(&format!(
-            "{},{},{},{},{},{},{},{},{}\n",
-            r.iteration,
-            r.objective,
-            r.max_violation,
-            r.kkt,
-            r.step,
-            r.merit,
-            r.penalty,
-            r.elastic,
-            r.evaluations
-        ));
-    }
-    out.into_bytes()
+    sqp::history_csv(history)
 }
