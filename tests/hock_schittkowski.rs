@@ -6,7 +6,9 @@
 use approx::assert_relative_eq;
 use ascent::optimizer::fd::{derivatives, FdKind, FdSettings};
 use ascent::optimizer::nlp::{EvalError, Evaluation, Nlp};
-use ascent::optimizer::sqp::{solve, CheckpointSettings, SqpResult, SqpSettings, SqpStatus};
+use ascent::optimizer::sqp::{
+    solve, CheckpointSettings, SqpError, SqpResult, SqpSettings, SqpStatus,
+};
 
 const INF: f64 = f64::INFINITY;
 
@@ -535,6 +537,7 @@ fn checkpoint_resume_matches_uninterrupted_run() {
         directory: dir.clone(),
         name: "hs071".to_string(),
         every: 1,
+        key: 71,
     });
     let full = solve(&hs071(), &[1.0; 4], &central(), None).unwrap();
     let first = SqpSettings {
@@ -555,8 +558,67 @@ fn checkpoint_resume_matches_uninterrupted_run() {
     assert_eq!(resumed.evaluations, full.evaluations);
     let xb = |r: &SqpResult| r.x.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
     assert_eq!(xb(&resumed), xb(&full));
-    // The resumed history holds the iterations after the checkpoint.
-    assert_eq!(resumed.history[..], full.history[3..]);
+    // The checkpoint carries the history: the resumed run reports all of it.
+    assert_eq!(resumed.history, full.history);
+}
+
+fn checkpointed(dir: &std::path::Path, key: u64, max_iters: u64) -> SqpSettings {
+    SqpSettings {
+        max_iters,
+        checkpoint: Some(CheckpointSettings {
+            directory: dir.to_path_buf(),
+            name: "sqp".to_string(),
+            every: 1,
+            key,
+        }),
+        ..central()
+    }
+}
+
+/// A checkpoint saved under another key is refused with a typed error, and
+/// left in place.
+#[test]
+fn checkpoint_of_another_problem_version_is_refused() {
+    let dir = std::env::temp_dir().join(format!("sqp-checkpoint-key-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let part = solve(&hs071(), &[1.0; 4], &checkpointed(&dir, 1, 2), None).unwrap();
+    assert_eq!(part.status, SqpStatus::IterationLimit);
+    let err = solve(&hs071(), &[1.0; 4], &checkpointed(&dir, 2, 100), None).unwrap_err();
+    let file = dir.join("sqp.arg");
+    assert!(file.exists());
+    let _ = std::fs::remove_dir_all(&dir);
+    assert_eq!(
+        err,
+        SqpError::ForeignCheckpoint {
+            path: file,
+            expected: 2,
+            found: Some(1)
+        }
+    );
+    assert!(
+        err.to_string().contains("another version of the problem"),
+        "{err}"
+    );
+}
+
+/// Checkpoints are written through a temporary file renamed over the
+/// checkpoint: none is left after a run, and the one a killed run left behind
+/// (here garbage) is removed by the next run, which resumes from the intact
+/// checkpoint.
+#[test]
+fn checkpoint_temp_file_of_a_killed_run_is_removed() {
+    let dir = std::env::temp_dir().join(format!("sqp-checkpoint-temp-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let part = solve(&hs071(), &[1.0; 4], &checkpointed(&dir, 7, 2), None).unwrap();
+    let temp = dir.join("sqp.arg.tmp");
+    assert!(!temp.exists());
+    std::fs::write(&temp, b"").unwrap();
+    let resumed = solve(&hs071(), &[1.0; 4], &checkpointed(&dir, 7, 100), None).unwrap();
+    let temp_left = temp.exists();
+    let _ = std::fs::remove_dir_all(&dir);
+    assert!(!temp_left);
+    assert_eq!(resumed.status, SqpStatus::Converged, "{}", resumed.message);
+    assert_eq!(resumed.history[..2], part.history[..]);
 }
 
 /// f = exp(x0) sin(x1) + x0^2 x1^3, c_eq = x0 x1, c_in = cos(x0) + x1^2.
@@ -676,4 +738,95 @@ fn finite_difference_default_steps() {
     );
     assert!(err(&fwd) < 1e-6);
     assert!(err(&cen) < 1e-9);
+}
+
+#[path = "hock_schittkowski/set.rs"]
+mod set;
+
+/// Outcome of one problem of the set.
+struct Outcome {
+    name: String,
+    status: String,
+    solved: bool,
+    false_convergence: bool,
+    evaluations: u64,
+    line: String,
+}
+
+fn run_set() -> Vec<Outcome> {
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/hock_schittkowski.txt"
+    ))
+    .unwrap();
+    let problems = set::load(&text).unwrap();
+    problems
+        .iter()
+        .map(|p| {
+            let r = solve(p, &p.x0, &SqpSettings::default(), None).unwrap();
+            let (stat, comp, sign) = p.exact_kkt(&r);
+            let f_err = (r.objective - p.f_star).abs() / p.f_star.abs().max(1.0);
+            let solved = f_err <= 1e-6 && r.max_violation <= 1e-6;
+            let converged = r.status == SqpStatus::Converged;
+            let false_convergence = converged
+                && !(stat <= 1e-4 && comp <= 1e-4 && sign <= 1e-8 && r.max_violation <= 1e-6);
+            let line = format!(
+                "{:7} {:18} f {:>16.9e} f* {:>14.7e} err {:8.1e} viol {:8.1e} exact kkt {:8.1e} comp {:8.1e} evals {:5} | {}",
+                p.name,
+                ascent::optimizer::status_name(&r.status),
+                r.objective,
+                p.f_star,
+                f_err,
+                r.max_violation,
+                stat,
+                comp,
+                r.evaluations,
+                r.message
+            );
+            Outcome {
+                name: p.name.clone(),
+                status: ascent::optimizer::status_name(&r.status).to_string(),
+                solved,
+                false_convergence,
+                evaluations: r.evaluations,
+                line,
+            }
+        })
+        .collect()
+}
+
+/// The Hock-Schittkowski set from the book's starting points: no run may
+/// claim convergence where the exact KKT conditions fail, and the solver must
+/// solve at least as many problems as scipy's SLSQP does (see
+/// results/BENCHMARKS.md).
+#[test]
+fn hock_schittkowski_set() {
+    let outcomes = run_set();
+    for o in &outcomes {
+        println!("{}", o.line);
+    }
+    let solved: Vec<&Outcome> = outcomes.iter().filter(|o| o.solved).collect();
+    let false_conv: Vec<&str> = outcomes
+        .iter()
+        .filter(|o| o.false_convergence)
+        .map(|o| o.name.as_str())
+        .collect();
+    let not_converged = outcomes.iter().filter(|o| o.status != "converged").count();
+    let evals: u64 = outcomes.iter().map(|o| o.evaluations).sum();
+    let evals_solved: u64 = solved.iter().map(|o| o.evaluations).sum();
+    println!(
+        "problems {} solved {} false convergence {} not converged {} evaluations {} (on solved {})",
+        outcomes.len(),
+        solved.len(),
+        false_conv.len(),
+        not_converged,
+        evals,
+        evals_solved
+    );
+    assert!(outcomes.len() >= 60);
+    assert!(
+        false_conv.is_empty(),
+        "converged without exact KKT: {false_conv:?}"
+    );
+    assert!(solved.len() >= 62, "solved only {}", solved.len());
 }

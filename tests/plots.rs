@@ -214,6 +214,7 @@ fn iter(i: u64, objective: f64, max_violation: f64) -> IterRecord {
         objective,
         max_violation,
         kkt: 1.0,
+        complementarity: 0.0,
         step: 1.0,
         merit: objective,
         penalty: 1.0,

@@ -54,6 +54,22 @@ impl FdSettings {
         }
     }
 
+    /// Central differences with the steps h^(2/3) of these forward ones: the
+    /// optimal central step for the noise level that makes h the optimal
+    /// forward step (Dennis & Schnabel, chapter 5).
+    pub fn to_central(&self) -> Self {
+        let rescale = |h: f64| h.powf(2.0 / 3.0);
+        FdSettings {
+            kind: FdKind::Central,
+            rel_step: rescale(self.rel_step),
+            typical: self.typical.clone(),
+            abs_steps: self
+                .abs_steps
+                .as_ref()
+                .map(|s| s.iter().map(|&h| rescale(h)).collect()),
+        }
+    }
+
     /// Checks the settings against a problem with `n` variables.
     pub fn validate(&self, n: usize) -> Result<(), FdError> {
         let positive = |v: f64| v.is_finite() && v > 0.0;

@@ -77,6 +77,7 @@ pub fn optimize_checkpointed(
         directory: d.to_path_buf(),
         name: "sqp".to_string(),
         every: 1,
+        key: 0,
     });
     let y0 = shooting.scale(&shooting.initial());
     let result = sqp::solve(&shooting, &y0, &settings, progress)?;

@@ -4,7 +4,7 @@ use argmin::core::{ArgminError, Error, Problem, Solver, State, TerminationReason
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
-use super::super::fd::{derivatives, Derivatives, FdError};
+use super::super::fd::{derivatives, Derivatives, FdError, FdKind, FdSettings};
 use super::super::nlp::{evaluate_checked, EvalError, Evaluation, Nlp};
 use super::history::IterRecord;
 use super::line_search::{Accepted, LineSearch};
@@ -13,6 +13,27 @@ use super::{check_input, Multipliers, SqpSettings, SqpState, SqpStatus};
 
 /// Initial l1 penalty: order one, since the problem is scaled.
 const INITIAL_PENALTY: f64 = 1.0;
+
+/// Multipliers above this times max(1, ||grad f||_inf) come from
+/// near-dependent constraint gradients (or from a point where no multipliers
+/// exist): the penalty does not follow them, since a larger one drowns the
+/// merit's objective part in round-off and stalls the line search, and the KKT
+/// test does not accept them, since their product with the derivatives'
+/// error is not small.
+const MULTIPLIER_LIMIT: f64 = 1e6;
+
+/// The penalty stays above the multipliers of this many last iterations, and
+/// doubles when the violation has not halved over as many.
+const PENALTY_MEMORY: usize = 5;
+
+/// Consecutive accepted steps without progress that make a stall.
+const STALL_ITERATIONS: u32 = 3;
+
+/// An accepted step moving x by at most this, relative to max(1, ||x||_inf),
+/// makes no progress; so does one changing the objective by at most this
+/// relative to max(1, |f|) and the violation by at most this relative to
+/// max(feas_tol, violation).
+const STALL_TOL: f64 = 1e-10;
 
 /// What `next_iter` returns.
 type Step = Result<(SqpState, Option<KV>), Error>;
@@ -29,7 +50,18 @@ pub struct Sqp {
     pub(super) multipliers: Multipliers,
     pub(super) penalty: f64,
     pub(super) kkt: f64,
+    pub(super) complementarity: f64,
+    /// The difference rule in use: `settings.fd` until a stall switches it.
+    pub(super) fd: FdSettings,
+    /// Largest multiplier (capped) and violation of each of the last
+    /// iterations, oldest first.
+    pub(super) recent: Vec<(f64, f64)>,
+    /// Consecutive accepted steps without progress.
+    pub(super) quiet_steps: u32,
     pub(super) evaluations: u64,
+    /// One record per iteration (checkpointed with the solver, so a resumed
+    /// run keeps the whole history).
+    pub(super) history: Vec<IterRecord>,
     pub(super) status: Option<SqpStatus>,
     pub(super) message: String,
 }
@@ -37,6 +69,7 @@ pub struct Sqp {
 impl Sqp {
     pub fn new(settings: SqpSettings) -> Self {
         Sqp {
+            fd: settings.fd.clone(),
             settings,
             lower: Vec::new(),
             upper: Vec::new(),
@@ -50,7 +83,11 @@ impl Sqp {
             },
             penalty: INITIAL_PENALTY,
             kkt: f64::NAN,
+            complementarity: f64::NAN,
+            recent: Vec::new(),
+            quiet_steps: 0,
             evaluations: 0,
+            history: Vec::new(),
             status: None,
             message: String::new(),
         }
@@ -72,6 +109,18 @@ impl Sqp {
         state.terminate_with(reason)
     }
 
+    /// The key of the checkpoint settings the solver was made with.
+    pub(super) fn checkpoint_key(&self) -> Option<u64> {
+        self.settings.checkpoint.as_ref().map(|c| c.key)
+    }
+
+    /// Keeps the iteration `record` and returns it for the observers.
+    fn emit(&mut self, record: IterRecord) -> Option<KV> {
+        let kv = record.to_kv();
+        self.history.push(record);
+        Some(kv)
+    }
+
     /// Ends the run with `status` and `message` after the iteration `record`.
     fn exit(
         &mut self,
@@ -81,7 +130,7 @@ impl Sqp {
         message: String,
     ) -> Step {
         let state = self.finish(state, status, message);
-        Ok((state, Some(record.to_kv())))
+        Ok((state, self.emit(record)))
     }
 
     pub(super) fn evaluate<P: Nlp>(
@@ -100,7 +149,7 @@ impl Sqp {
         eval: &Evaluation,
     ) -> Result<Result<Derivatives, FdError>, Error> {
         let mut count = 0;
-        let (lower, upper, fd) = (&self.lower, &self.upper, &self.settings.fd);
+        let (lower, upper, fd) = (&self.lower, &self.upper, &self.fd);
         let result = problem.problem("derivatives", |p| {
             Ok(derivatives(p, x, eval, lower, upper, fd, &mut count))
         })?;
@@ -115,6 +164,7 @@ impl Sqp {
             objective: cur.eval.objective,
             max_violation: cur.eval.max_violation(),
             kkt: self.kkt,
+            complementarity: self.complementarity,
             step: 0.0,
             merit: self.merit(&cur.eval),
             penalty: self.penalty,
@@ -174,11 +224,122 @@ impl Sqp {
 
     /// Powell's (1978) penalty rule, rho = max(r, (rho + r) / 2), with
     /// r = 2 ||lambda||_inf above the exact-penalty threshold (Nocedal &
-    /// Wright, Theorem 17.3): it may decay after elastic iterations.
-    fn update_penalty(&mut self) {
-        let lam_max = inf_norm(&self.multipliers.eq).max(inf_norm(&self.multipliers.ineq));
+    /// Wright, Theorem 17.3). So that it cannot collapse where the multipliers
+    /// vanish or trade violation for objective, it stays above the largest
+    /// multiplier of the last [`PENALTY_MEMORY`] iterations and doubles when
+    /// the violation (above feas_tol) has not halved over that many
+    /// iterations; multipliers count up to [`MULTIPLIER_LIMIT`].
+    fn update_penalty(&mut self, viol: f64) {
+        let lam_max = self
+            .largest_current_multiplier()
+            .min(self.multiplier_limit());
+        if self.recent.len() == PENALTY_MEMORY {
+            self.recent.remove(0);
+        }
+        self.recent.push((lam_max, viol));
+        let floor = self.recent.iter().fold(0.0_f64, |a, &(l, _)| a.max(l));
         let r = 2.0 * lam_max;
-        self.penalty = r.max(0.5 * (self.penalty + r));
+        self.penalty = r.max(0.5 * (self.penalty + r)).max(floor);
+        let stuck = self.recent.len() == PENALTY_MEMORY
+            && viol > self.settings.feas_tol
+            && viol > 0.5 * self.recent[0].1;
+        if stuck {
+            self.penalty *= 2.0;
+            self.recent.clear();
+        }
+    }
+
+    /// Stationarity and complementarity at `it` with the current multipliers.
+    fn measure(&mut self, it: &Iterate) {
+        self.kkt = it.kkt(&self.multipliers);
+        self.complementarity = it.complementarity(&self.multipliers, &self.lower, &self.upper);
+    }
+
+    fn largest_current_multiplier(&self) -> f64 {
+        let m = &self.multipliers;
+        inf_norm(&m.eq).max(inf_norm(&m.ineq))
+    }
+
+    /// [`MULTIPLIER_LIMIT`] at the current iterate.
+    fn multiplier_limit(&self) -> f64 {
+        let g = self
+            .current
+            .as_ref()
+            .map_or(0.0, |c| inf_norm(&c.deriv.grad));
+        MULTIPLIER_LIMIT * g.max(1.0)
+    }
+
+    /// The KKT test: stationarity, feasibility and complementarity, with
+    /// multipliers below [`MULTIPLIER_LIMIT`].
+    fn kkt_passes(&self, viol: f64) -> bool {
+        let tol = &self.settings;
+        self.kkt <= tol.opt_tol
+            && self.complementarity <= tol.opt_tol
+            && viol <= tol.feas_tol
+            && self.largest_current_multiplier() <= self.multiplier_limit()
+    }
+
+    /// A stall message: `what`, then the KKT figures.
+    fn stall_message(&self, what: &str, viol: f64) -> String {
+        format!(
+            "{what}; KKT stationarity {:.3e}, complementarity {:.3e} (opt_tol {:.1e}), largest multiplier {:.3e}, violation {viol:.3e} (feas_tol {:.1e}), {} differences",
+            self.kkt,
+            self.complementarity,
+            self.settings.opt_tol,
+            self.largest_current_multiplier(),
+            self.settings.feas_tol,
+            match self.fd.kind {
+                FdKind::Forward => "forward",
+                FdKind::Central => "central",
+            }
+        )
+    }
+
+    /// On a stall with forward differences, switches to central ones and
+    /// recomputes the derivatives at `cur`; false if already central (or the
+    /// central differences fail), when the stall ends the run.
+    fn refine_derivatives<P: Nlp>(
+        &mut self,
+        problem: &mut Problem<P>,
+        cur: &Iterate,
+    ) -> Result<bool, Error> {
+        if self.fd.kind == FdKind::Central {
+            return Ok(false);
+        }
+        let central = self.fd.to_central();
+        let forward = std::mem::replace(&mut self.fd, central);
+        match self.derivatives(problem, &cur.x, &cur.eval)? {
+            Ok(deriv) => {
+                let it = Iterate {
+                    x: cur.x.clone(),
+                    eval: cur.eval.clone(),
+                    deriv,
+                };
+                self.measure(&it);
+                self.current = Some(it);
+                self.quiet_steps = 0;
+                Ok(true)
+            }
+            Err(_) => {
+                self.fd = forward;
+                Ok(false)
+            }
+        }
+    }
+
+    /// Counts an accepted step from `cur` to `next` that makes no progress.
+    fn count_quiet_step(&mut self, cur: &Iterate, next: &Iterate) {
+        let dx = next
+            .x
+            .iter()
+            .zip(&cur.x)
+            .fold(0.0_f64, |a, (p, q)| a.max((p - q).abs()));
+        let (f0, f1) = (cur.eval.objective, next.eval.objective);
+        let (v0, v1) = (cur.eval.max_violation(), next.eval.max_violation());
+        let still = dx <= STALL_TOL * inf_norm(&cur.x).max(1.0)
+            || ((f1 - f0).abs() <= STALL_TOL * f0.abs().max(1.0)
+                && (v1 - v0).abs() <= STALL_TOL * v0.max(self.settings.feas_tol));
+        self.quiet_steps = if still { self.quiet_steps + 1 } else { 0 };
     }
 
     /// The status and message that end the run at `cur` before a line search
@@ -193,12 +354,18 @@ impl Sqp {
         let tol = &self.settings;
         let v1 = cur.eval.l1_violation();
         let viol = cur.eval.max_violation();
-        if self.kkt <= tol.opt_tol && viol <= tol.feas_tol {
+        if self.kkt_passes(viol) {
             let message = format!(
-                "KKT optimality {:.3e} <= {:.1e} and violation {viol:.3e} <= {:.1e}",
-                self.kkt, tol.opt_tol, tol.feas_tol
+                "KKT stationarity {:.3e} and complementarity {:.3e} <= {:.1e}, violation {viol:.3e} <= {:.1e}",
+                self.kkt, self.complementarity, tol.opt_tol, tol.feas_tol
             );
             return Some((SqpStatus::Converged, message));
+        }
+        if self.quiet_steps >= STALL_ITERATIONS {
+            let what = format!(
+                "{STALL_ITERATIONS} accepted steps in a row changed neither x nor objective and violation"
+            );
+            return Some((SqpStatus::Stalled, self.stall_message(&what, viol)));
         }
         if elastic && viol > tol.feas_tol && v1 - v_lin <= 0.1 * tol.feas_tol {
             let message = format!(
@@ -210,11 +377,8 @@ impl Sqp {
         let d_norm = d.amax();
         if d_norm <= tol.step_tol * inf_norm(&cur.x).max(1.0) {
             if viol <= tol.feas_tol {
-                let message = format!(
-                    "QP step {d_norm:.3e} below step_tol at a feasible point (violation {viol:.3e}, KKT optimality {:.3e})",
-                    self.kkt
-                );
-                return Some((SqpStatus::Converged, message));
+                let what = format!("QP step {d_norm:.3e} below step_tol at a feasible point");
+                return Some((SqpStatus::Stalled, self.stall_message(&what, viol)));
             }
             let status = SqpStatus::LineSearchFailed {
                 reason: format!(
@@ -250,19 +414,24 @@ impl Sqp {
         if viol <= self.settings.feas_tol
             && -search.slope <= self.settings.opt_tol * search.merit0.abs().max(1.0)
         {
-            let message = format!(
-                "predicted merit decrease {:.3e} below opt_tol at a feasible point (violation {viol:.3e}, KKT optimality {:.3e}; {reason})",
-                -search.slope, self.kkt
+            let what = format!(
+                "predicted merit decrease {:.3e} below opt_tol at a feasible point ({reason})",
+                -search.slope
             );
-            return (SqpStatus::Converged, message);
+            return (SqpStatus::Stalled, self.stall_message(&what, viol));
         }
         let status = SqpStatus::LineSearchFailed { reason };
         let message = status.to_string();
         (status, message)
     }
 
-    /// Quasi-Newton update from `cur` to `next` with the current multipliers at both points.
+    /// Quasi-Newton update from `cur` to `next` with the current multipliers at
+    /// both points; skipped when they exceed [`MULTIPLIER_LIMIT`], whose size
+    /// the update would carry into B (and so into every later step).
     fn update_hessian(&mut self, cur: &Iterate, next: &Iterate) {
+        if self.largest_current_multiplier() > self.multiplier_limit() {
+            return;
+        }
         let n = cur.x.len();
         let (eq, ineq) = (&self.multipliers.eq, &self.multipliers.ineq);
         let s = DVector::from_iterator(n, next.x.iter().zip(&cur.x).map(|(a, b)| a - b));
@@ -326,7 +495,7 @@ impl<P: Nlp> Solver<P, SqpState> for Sqp {
             }
         };
         let it = Iterate { x, eval, deriv };
-        self.kkt = it.kkt(&self.multipliers);
+        self.measure(&it);
         let cost = self.merit(&it.eval);
         self.current = Some(it);
         Ok((state.cost(cost), None))
@@ -347,14 +516,17 @@ impl<P: Nlp> Solver<P, SqpState> for Sqp {
             }
         };
         self.multipliers = qp.multipliers;
-        self.kkt = cur.kkt(&self.multipliers);
+        self.measure(&cur);
         let d = self.bounded_step(&cur, &qp.d);
         let v_lin = cur.linearized_violation(&d);
         if !elastic {
-            self.update_penalty();
+            self.update_penalty(cur.eval.max_violation());
         }
         let mut record = self.record(iteration, &cur, elastic);
         if let Some((status, message)) = self.stop_before_search(&cur, &d, v_lin, elastic) {
+            if status == SqpStatus::Stalled && self.refine_derivatives(problem, &cur)? {
+                return Ok((state, self.emit(record)));
+            }
             return self.exit(state, record, status, message);
         }
 
@@ -376,6 +548,10 @@ impl<P: Nlp> Solver<P, SqpState> for Sqp {
             Ok(a) => a,
             Err(reason) => {
                 let (status, message) = self.line_search_failure(&cur, &search, reason);
+                if status == SqpStatus::Stalled && self.refine_derivatives(problem, &cur)? {
+                    record.evaluations = self.evaluations;
+                    return Ok((state, self.emit(record)));
+                }
                 return self.exit(state, record, status, message);
             }
         };
@@ -395,12 +571,13 @@ impl<P: Nlp> Solver<P, SqpState> for Sqp {
         };
         let next = Iterate { x, eval, deriv };
         self.update_hessian(&cur, &next);
-        self.kkt = next.kkt(&self.multipliers);
+        self.count_quiet_step(&cur, &next);
+        self.measure(&next);
         record.step = alpha;
         record.corrected = corrected;
         record.evaluations = self.evaluations;
         let state = state.param(next.x.clone()).cost(merit);
         self.current = Some(next);
-        Ok((state, Some(record.to_kv())))
+        Ok((state, self.emit(record)))
     }
 }

@@ -1,7 +1,6 @@
-//! Per-iteration records, the argmin observer that collects them and the history CSV.
+//! Per-iteration records, the argmin observer that reports them and the history CSV.
 
 use std::fmt;
-use std::sync::{Arc, Mutex};
 
 use argmin::core::observers::Observe;
 use argmin::core::{ArgminError, Error, State, KV};
@@ -16,8 +15,11 @@ pub struct IterRecord {
     pub iteration: u64,
     pub objective: f64,
     pub max_violation: f64,
-    /// Scaled KKT optimality with the multipliers of the QP solved at `x_k`.
+    /// Scaled KKT stationarity with the multipliers of the QP solved at `x_k`.
     pub kkt: f64,
+    /// Scaled complementarity with the same multipliers (see
+    /// [`SqpResult::complementarity`](super::SqpResult::complementarity)).
+    pub complementarity: f64,
     /// Line-search step length taken from `x_k` (0 if the run stopped there).
     pub step: f64,
     /// l1 merit at `x_k` with the penalty used by this iteration.
@@ -35,8 +37,17 @@ impl IterRecord {
     /// Column titles matching [`IterRecord`]'s `Display`.
     pub fn header() -> String {
         format!(
-            "{:>5} {:>16} {:>10} {:>10} {:>10} {:>16} {:>10} {:>3} {:>7}",
-            "iter", "objective", "violation", "kkt", "step", "merit", "penalty", "qp", "evals"
+            "{:>5} {:>16} {:>10} {:>10} {:>10} {:>16} {:>10} {:>3} {:>7} {:>10}",
+            "iter",
+            "objective",
+            "violation",
+            "kkt",
+            "step",
+            "merit",
+            "penalty",
+            "qp",
+            "evals",
+            "compl"
         )
     }
 
@@ -45,6 +56,7 @@ impl IterRecord {
             "objective" => self.objective;
             "max_violation" => self.max_violation;
             "kkt" => self.kkt;
+            "complementarity" => self.complementarity;
             "step" => self.step;
             "merit" => self.merit;
             "penalty" => self.penalty;
@@ -65,6 +77,7 @@ impl IterRecord {
             objective: float("objective")?,
             max_violation: float("max_violation")?,
             kkt: float("kkt")?,
+            complementarity: float("complementarity")?,
             step: float("step")?,
             merit: float("merit")?,
             penalty: float("penalty")?,
@@ -82,7 +95,7 @@ impl fmt::Display for IterRecord {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(
             f,
-            "{:>5} {:>16.9e} {:>10.3e} {:>10.3e} {:>10.3e} {:>16.9e} {:>10.3e} {:>3} {:>7}",
+            "{:>5} {:>16.9e} {:>10.3e} {:>10.3e} {:>10.3e} {:>16.9e} {:>10.3e} {:>3} {:>7} {:>10.3e}",
             self.iteration,
             self.objective,
             self.max_violation,
@@ -95,55 +108,38 @@ impl fmt::Display for IterRecord {
                 (false, true) => "c",
                 (false, false) => "",
             },
-            self.evaluations
+            self.evaluations,
+            self.complementarity
         )
     }
 }
 
-/// Argmin observer that collects one [`IterRecord`] per iteration and passes
-/// each to an optional callback.
-pub struct HistoryObserver {
-    records: Arc<Mutex<Vec<IterRecord>>>,
-    callback: Option<ProgressFn>,
+/// Argmin observer that passes each iteration's [`IterRecord`] to a callback.
+pub struct ProgressObserver {
+    callback: ProgressFn,
 }
 
-impl HistoryObserver {
-    pub fn new(callback: Option<ProgressFn>) -> Self {
-        HistoryObserver {
-            records: Arc::new(Mutex::new(Vec::new())),
-            callback,
-        }
-    }
-
-    /// Shared handle on the records, readable after the executor consumed the observer.
-    pub fn records(&self) -> Arc<Mutex<Vec<IterRecord>>> {
-        Arc::clone(&self.records)
+impl ProgressObserver {
+    pub fn new(callback: ProgressFn) -> Self {
+        ProgressObserver { callback }
     }
 }
 
-impl Observe<SqpState> for HistoryObserver {
+impl Observe<SqpState> for ProgressObserver {
     fn observe_iter(&mut self, state: &SqpState, kv: &KV) -> Result<(), Error> {
-        let record = IterRecord::from_kv(state.get_iter(), kv)?;
-        if let Some(callback) = &self.callback {
-            callback(&record);
-        }
-        self.records
-            .lock()
-            .map_err(|_| ArgminError::ImpossibleError {
-                text: "SQP history lock poisoned".to_string(),
-            })?
-            .push(record);
+        (self.callback)(&IterRecord::from_kv(state.get_iter(), kv)?);
         Ok(())
     }
 }
-/// `history.csv`: one row per iteration.
+
+/// `history.csv`: one row per iteration; columns added later come last.
 pub fn history_csv(history: &[IterRecord]) -> Vec<u8> {
     let mut out = String::from(
-        "iteration,objective,max_violation,kkt_optimality,step,merit,penalty,elastic,evaluations\n",
+        "iteration,objective,max_violation,kkt_optimality,step,merit,penalty,elastic,evaluations,complementarity\n",
     );
     for r in history {
         out.push_str(&format!(
-            "{},{},{},{},{},{},{},{},{}\n",
+            "{},{},{},{},{},{},{},{},{},{}\n",
             r.iteration,
             r.objective,
             r.max_violation,
@@ -152,7 +148,8 @@ pub fn history_csv(history: &[IterRecord]) -> Vec<u8> {
             r.merit,
             r.penalty,
             r.elastic,
-            r.evaluations
+            r.evaluations,
+            r.complementarity
         ));
     }
     out.into_bytes()

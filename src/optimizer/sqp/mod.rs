@@ -13,7 +13,7 @@
 //!
 //! and searches along `d` on `phi(x) = f + rho (sum |c_eq| + sum max(0, c_in))`.
 //! The solver is an argmin [`Solver`](argmin::core::Solver) ([`driver`]); [`solve`]
-//! runs it with argmin's [`Executor`], a [`HistoryObserver`] and optional file
+//! runs it with argmin's [`Executor`], a [`ProgressObserver`] and optional file
 //! checkpoints ([`checkpoint`]). The QP and BFGS update are in [`qp`], the merit
 //! and line search in [`line_search`], the iteration records in [`history`].
 
@@ -27,10 +27,8 @@ use std::fmt;
 use std::path::PathBuf;
 use std::sync::Arc;
 
-use argmin::core::checkpointing::CheckpointingFrequency;
 use argmin::core::observers::ObserverMode;
 use argmin::core::{Executor, IterState, State};
-use argmin_checkpointing_file::FileCheckpoint;
 use serde::{Deserialize, Serialize};
 
 use super::fd::FdSettings;
@@ -38,7 +36,7 @@ use super::nlp::Nlp;
 use checkpoint::ResumableCheckpoint;
 
 pub use driver::Sqp;
-pub use history::{history_csv, HistoryObserver, IterRecord};
+pub use history::{history_csv, IterRecord, ProgressObserver};
 
 /// The argmin state of the SQP solver: the parameter is `x`, the cost the merit.
 pub type SqpState = IterState<Vec<f64>, (), (), (), (), f64>;
@@ -51,13 +49,17 @@ pub type ProgressFn = Arc<dyn Fn(&IterRecord) + Send + Sync>;
 pub struct SqpSettings {
     /// Maximum number of SQP iterations (QP solves).
     pub max_iters: u64,
-    /// Bound on the scaled KKT optimality ||grad L||_inf / max(1, ||g||_inf).
+    /// Bound on the scaled KKT stationarity ||grad L||_inf / max(1, ||g||_inf)
+    /// and on the scaled complementarity (see [`SqpResult::complementarity`]).
     pub opt_tol: f64,
     /// Bound on the largest constraint violation.
     pub feas_tol: f64,
     /// A QP step with ||d||_inf <= step_tol * max(1, ||x||_inf) at a feasible
-    /// point ends the run as converged.
+    /// point that fails the KKT test is a stall.
     pub step_tol: f64,
+    /// Difference rule. Forward differences switch to central ones (steps
+    /// h^(2/3), the optimal central step for the noise that makes h optimal
+    /// for forward ones) when the run stalls with them.
     pub fd: FdSettings,
     /// Armijo sufficient-decrease fraction of the merit's directional derivative.
     pub armijo: f64,
@@ -125,22 +127,29 @@ impl SqpSettings {
     }
 }
 
-/// Save the solver every `every` iterations to `directory/name.arg`. A run whose
-/// checkpoint file exists resumes from it (with the new `max_iters`); delete the
-/// file to start afresh.
+/// Save the solver, with the history so far, every `every` iterations to
+/// `directory/name.arg` (atomically). A run whose checkpoint file exists
+/// resumes from it (with the new `max_iters`) if it was saved with the same
+/// `key`; delete the file to start afresh.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CheckpointSettings {
     pub directory: PathBuf,
     pub name: String,
     pub every: u64,
+    /// Identifies the problem (e.g. a hash of its file): a checkpoint saved
+    /// with another key is refused.
+    pub key: u64,
 }
 
 /// How a run ended.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub enum SqpStatus {
-    /// KKT optimality and feasibility within tolerance (or a negligible step at
-    /// a feasible point).
+    /// KKT stationarity, feasibility and complementarity within tolerance.
     Converged,
+    /// No further progress (negligible steps, no change of objective and
+    /// violation, or no decrease the derivatives can resolve) without the KKT
+    /// test passing; the message gives the KKT figures.
+    Stalled,
     IterationLimit,
     /// Even the elastic QP cannot reduce the violation: locally infeasible.
     Infeasible {
@@ -162,6 +171,7 @@ impl SqpStatus {
     pub fn name(&self) -> &'static str {
         match self {
             SqpStatus::Converged => "converged",
+            SqpStatus::Stalled => "stalled",
             SqpStatus::IterationLimit => "iteration_limit",
             SqpStatus::Infeasible { .. } => "infeasible",
             SqpStatus::EvaluationFailed { .. } => "evaluation_failed",
@@ -175,6 +185,7 @@ impl fmt::Display for SqpStatus {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             SqpStatus::Converged => write!(f, "converged"),
+            SqpStatus::Stalled => write!(f, "stalled short of the KKT tolerances"),
             SqpStatus::IterationLimit => write!(f, "iteration limit reached"),
             SqpStatus::Infeasible { violation } => write!(
                 f,
@@ -194,6 +205,17 @@ pub enum SqpError {
     InvalidInput(String),
     #[error("optimizer framework error: {0}")]
     Framework(String),
+    #[error(
+        "checkpoint {} belongs to another version of the problem (key {}, expected {expected:#018x}); delete it to start afresh",
+        path.display(),
+        found.map_or("none".to_string(), |k| format!("{k:#018x}"))
+    )]
+    ForeignCheckpoint {
+        path: PathBuf,
+        expected: u64,
+        /// The checkpoint's key (`None`: saved without checkpoint settings).
+        found: Option<u64>,
+    },
 }
 
 /// Lagrange multipliers, with L = f + eq'c_eq + ineq'c_in + bounds'x: `bounds[i]`
@@ -216,8 +238,12 @@ pub struct SqpResult {
     pub objective: f64,
     pub eq: Vec<f64>,
     pub ineq: Vec<f64>,
-    /// Scaled KKT optimality at `x` with `multipliers` (NaN if never evaluated).
+    /// Scaled KKT stationarity at `x` with `multipliers` (NaN if never evaluated).
     pub kkt_optimality: f64,
+    /// Scaled complementarity at `x` with `multipliers`: the largest
+    /// |lambda_i c_i| over inequality constraints and |lambda_j (x_j - bound_j)|
+    /// over bounds, divided by max(1, |f|) (NaN if never evaluated).
+    pub complementarity: f64,
     pub max_violation: f64,
     pub multipliers: Multipliers,
     pub iterations: u64,
@@ -275,41 +301,35 @@ pub fn solve<P: Nlp + ?Sized>(
 ) -> Result<SqpResult, SqpError> {
     check_input(problem, x0, settings)?;
 
-    let observer = HistoryObserver::new(progress);
-    let records = observer.records();
     let max_iters = settings.max_iters;
     let mut executor = Executor::new(problem, Sqp::new(settings.clone()))
         .configure(|s| s.param(x0.to_vec()).max_iters(max_iters))
-        .add_observer(observer, ObserverMode::Always)
         .ctrlc(false);
-    if let Some(c) = &settings.checkpoint {
-        executor = executor.checkpointing(ResumableCheckpoint {
-            file: FileCheckpoint {
-                frequency: CheckpointingFrequency::Every(c.every),
-                directory: c.directory.clone(),
-                filename: PathBuf::from(format!("{}.arg", c.name)),
-            },
-            max_iters,
-        });
+    if let Some(callback) = progress {
+        executor = executor.add_observer(ProgressObserver::new(callback), ObserverMode::Always);
     }
-    let result = executor
-        .run()
-        .map_err(|e| SqpError::Framework(e.to_string()))?;
+    if let Some(c) = &settings.checkpoint {
+        let checkpoint = ResumableCheckpoint::new(c, max_iters);
+        checkpoint.remove_stale_temp()?;
+        executor = executor.checkpointing(checkpoint);
+    }
+    let result = executor.run().map_err(|e| {
+        e.downcast::<SqpError>()
+            .unwrap_or_else(|e| SqpError::Framework(e.to_string()))
+    })?;
     let solver = result.solver();
     let state = result.state();
-    let history = records
-        .lock()
-        .map_err(|_| SqpError::Framework("SQP history lock poisoned".to_string()))?
-        .clone();
+    let history = solver.history.clone();
     let (status, message) = match &solver.status {
         Some(s) => (s.clone(), solver.message.clone()),
         None => (
             SqpStatus::IterationLimit,
             format!(
-                "{} after {} iterations (KKT optimality {:.3e}, violation {:.3e})",
+                "{} after {} iterations (KKT stationarity {:.3e}, complementarity {:.3e}, violation {:.3e})",
                 state.termination_status,
                 state.get_iter(),
                 solver.kkt,
+                solver.complementarity,
                 solver
                     .current
                     .as_ref()
@@ -341,6 +361,7 @@ pub fn solve<P: Nlp + ?Sized>(
         eq,
         ineq,
         kkt_optimality: solver.kkt,
+        complementarity: solver.complementarity,
         max_violation,
         multipliers: solver.multipliers.clone(),
         iterations: state.get_iter(),

@@ -34,6 +34,32 @@ impl Iterate {
         r.amax() / g.max(1.0)
     }
 
+    /// Scaled complementarity max(|ineq_i c_i|, |bounds_j gap_j|) / max(1, |f|),
+    /// the gap of a bound multiplier being the distance to the bound its sign
+    /// names.
+    pub(super) fn complementarity(&self, m: &Multipliers, lower: &[f64], upper: &[f64]) -> f64 {
+        let constraints = self
+            .eval
+            .ineq
+            .iter()
+            .zip(&m.ineq)
+            .fold(0.0_f64, |a, (c, l)| a.max((c * l).abs()));
+        let bounds = (0..self.x.len()).fold(0.0_f64, |a, j| {
+            let b = m.bounds[j];
+            let gap = if b > 0.0 {
+                upper[j] - self.x[j]
+            } else {
+                self.x[j] - lower[j]
+            };
+            if b == 0.0 {
+                a
+            } else {
+                a.max((b * gap).abs())
+            }
+        });
+        constraints.max(bounds) / self.eval.objective.abs().max(1.0)
+    }
+
     /// l1 violation of the linearization c + J d.
     pub(super) fn linearized_violation(&self, d: &DVector<f64>) -> f64 {
         let eq = DVector::from_column_slice(&self.eval.eq) + &self.deriv.jac_eq * d;
