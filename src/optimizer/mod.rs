@@ -88,6 +88,7 @@ pub fn optimize(
         directory: d.to_path_buf(),
         name: "sqp".to_string(),
         every: 1,
+        key: 0,
     });
     let y0 = shooting.scale(&shooting.initial());
     let result = sqp::solve(&shooting, &y0, &settings, options.progress)?;
@@ -107,34 +108,10 @@ pub fn optimize(
 
 /// Short machine name of an SQP status.
 pub fn status_name(s: &SqpStatus) -> &'static str {
-    match s {
-        SqpStatus::Converged => "converged",
-        SqpStatus::IterationLimit => "iteration_limit",
-        SqpStatus::Infeasible { .. } => "infeasible",
-        SqpStatus::EvaluationFailed { .. } => "evaluation_failed",
-        SqpStatus::LineSearchFailed { .. } => "line_search_failed",
-        SqpStatus::QpFailed { .. } => "qp_failed",
-    }
+    s.name()
 }
 
 /// `history.csv`: one row per iteration.
 pub fn history_csv(history: &[IterRecord]) -> Vec<u8> {
-    let mut out = String::from(
-        "iteration,objective,max_violation,kkt_optimality,step,merit,penalty,elastic,evaluations\n",
-    );
-    for r in history {
-        out.push_str(&format!(
-            "{},{},{},{},{},{},{},{},{}\n",
-            r.iteration,
-            r.objective,
-            r.max_violation,
-            r.kkt,
-            r.step,
-            r.merit,
-            r.penalty,
-            r.elastic,
-            r.evaluations
-        ));
-    }
-    out.into_bytes()
+    sqp::history_csv(history)
 }

@@ -43,7 +43,7 @@ pub enum ShootingError {
 
 /// Sharpness of the path-limit aggregate, per unit of the constraint's scale: the aggregate lies
 /// between the largest sample and that plus ln(samples near it) / rho.
-const KS_RHO: f64 = 100.0;
+const KS_RHO: f64 = 50.0;
 
 /// Kreisselmeier-Steinhauser envelope of samples, max g + ln(sum exp(rho (g - max g))) / rho
 /// (Kreisselmeier & Steinhauser 1979): smooth where the largest sample changes, never below it;
