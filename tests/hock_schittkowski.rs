@@ -828,5 +828,5 @@ fn hock_schittkowski_set() {
         false_conv.is_empty(),
         "converged without exact KKT: {false_conv:?}"
     );
-    assert!(solved.len() >= 62, "solved only {}", solved.len());
+    assert!(solved.len() >= 63, "solved only {}", solved.len());
 }

@@ -426,16 +426,22 @@ impl Sqp {
     }
 
     /// Quasi-Newton update from `cur` to `next` with the current multipliers at
-    /// both points; skipped when they exceed [`MULTIPLIER_LIMIT`], whose size
-    /// the update would carry into B (and so into every later step).
+    /// both points, those above [`MULTIPLIER_LIMIT`] left out (the update would
+    /// carry their size into B and so into every later step).
     fn update_hessian(&mut self, cur: &Iterate, next: &Iterate) {
-        if self.largest_current_multiplier() > self.multiplier_limit() {
-            return;
-        }
         let n = cur.x.len();
-        let (eq, ineq) = (&self.multipliers.eq, &self.multipliers.ineq);
+        let limit = self.multiplier_limit();
+        let trusted = |l: &Vec<f64>| -> Vec<f64> {
+            l.iter()
+                .map(|&v| if v.abs() <= limit { v } else { 0.0 })
+                .collect()
+        };
+        let (eq, ineq) = (
+            trusted(&self.multipliers.eq),
+            trusted(&self.multipliers.ineq),
+        );
         let s = DVector::from_iterator(n, next.x.iter().zip(&cur.x).map(|(a, b)| a - b));
-        let y = next.lagrangian_gradient(eq, ineq) - cur.lagrangian_gradient(eq, ineq);
+        let y = next.lagrangian_gradient(&eq, &ineq) - cur.lagrangian_gradient(&eq, &ineq);
         let sy = s.dot(&y);
         if !self.hessian_scaled && sy > 0.0 {
             // Initial scaling B0 = (y'y / s'y) I, the inverse of Nocedal & Wright's (6.20).
