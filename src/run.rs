@@ -93,6 +93,7 @@ pub fn optimize(
             start: start.clone(),
             progress,
             checkpoint_dir: (checkpoint != Checkpoint::Off).then_some(checkpoint_dir.as_path()),
+            checkpoint_key: checkpoint_key(problem, start.as_deref()),
         },
     ) {
         Ok(opt) => opt,
@@ -119,6 +120,15 @@ pub fn optimize(
     }
     let success = matches!(opt.result.status, sqp::SqpStatus::Converged);
     Ok((Outcome { summary, success }, opt))
+}
+
+/// A checkpoint belongs to one problem text started from one design.
+fn checkpoint_key(problem: &Problem, start: Option<&[f64]>) -> u64 {
+    let mut bytes = problem.source.as_bytes().to_vec();
+    for x in start.unwrap_or_default() {
+        bytes.extend_from_slice(&x.to_bits().to_le_bytes());
+    }
+    output::fnv1a64(&bytes)
 }
 
 /// The starting design does not fly: write what it flew (summary with the failure, trajectory,
@@ -195,6 +205,7 @@ pub fn optimization_summary(opt: &Optimum) -> Summary {
         "iterations": r.iterations,
         "objective": r.objective,
         "kkt_optimality": r.kkt_optimality,
+        "complementarity": r.complementarity,
         "max_constraint_violation": r.max_violation,
         "function_evaluations": r.evaluations,
         "wall_time_s": opt.wall_time_s,

@@ -135,3 +135,31 @@ fn an_optimization_whose_start_does_not_fly_writes_that_flight() {
     assert_eq!(s["optimization"]["status"], "evaluation_failed", "{s}");
     assert!(out.join("trajectory.csv").is_file() && out.join("report.html").is_file());
 }
+
+#[test]
+fn a_checkpoint_of_another_version_of_the_problem_is_refused() {
+    // A checkpoint left by a run of the same file with a different apogee target (saved with
+    // another key) must not be resumed as if it were this problem's.
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/leo_meo_two_burn.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let edited = ascent::problem::parse(&text.replace("max_iterations = 100", "max_iterations = 1"), "cut.toml")
+        .unwrap();
+    let options = ascent::optimizer::Options {
+        checkpoint_dir: Some(&out.join("checkpoint")),
+        checkpoint_key: 1,
+        ..Default::default()
+    };
+    ascent::optimizer::optimize(&edited.mission, edited.formulation.as_ref().unwrap(), options).unwrap();
+    assert!(out.join("checkpoint").read_dir().unwrap().next().is_some(), "a checkpoint is left");
+    let file = dir.path().join("p.toml");
+    std::fs::write(&file, &text).unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_ascent"))
+        .args(["optimize", file.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet", "--checkpoint"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("another version of the problem"), "{err}");
+}

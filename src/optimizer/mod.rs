@@ -67,6 +67,9 @@ pub struct Options<'a> {
     pub progress: Option<ProgressFn>,
     /// Save the solver after every iteration here, resuming from a checkpoint already there.
     pub checkpoint_dir: Option<&'a std::path::Path>,
+    /// Identifies the problem a checkpoint belongs to (e.g. a hash of its file): a checkpoint
+    /// saved under another key is refused.
+    pub checkpoint_key: u64,
 }
 
 /// Optimize `formulation` over `mission` (the problem as built, with the file's output sampling).
@@ -88,7 +91,7 @@ pub fn optimize(
         directory: d.to_path_buf(),
         name: "sqp".to_string(),
         every: 1,
-        key: 0,
+        key: options.checkpoint_key,
     });
     let y0 = shooting.scale(&shooting.initial());
     let result = sqp::solve(&shooting, &y0, &settings, options.progress)?;
