@@ -27,6 +27,47 @@ pub fn earth_relative_state(
     }
 }
 
+/// Launch azimuths (rad, clockwise from north) for an orbit of inclination `inclination_rad`
+/// from a site at `latitude_rad` (Vallado, "Fundamentals of Astrodynamics", launch azimuth):
+/// the inertial azimuth sin(beta_i) = cos(i) / cos(lat), northbound in [-90, 90] deg or
+/// southbound 180 - beta_i; and the earth-relative azimuth that gives it at the orbital speed
+/// `target_speed_m_s` over a surface moving east at `site_speed_m_s` (omega r cos lat):
+/// tan(beta_rot) = (v sin beta_i - v_site) / (v cos beta_i). `None` when the inclination cannot
+/// be reached from this latitude: i < |lat| or i > 180 - |lat|.
+pub fn launch_azimuths(
+    latitude_rad: f64,
+    inclination_rad: f64,
+    southbound: bool,
+    target_speed_m_s: f64,
+    site_speed_m_s: f64,
+) -> Option<(f64, f64)> {
+    let cos_lat = latitude_rad.cos();
+    let lat = latitude_rad.abs();
+    if inclination_rad < lat || inclination_rad > std::f64::consts::PI - lat {
+        return None;
+    }
+    let s = if cos_lat > 1e-15 {
+        (inclination_rad.cos() / cos_lat).clamp(-1.0, 1.0)
+    } else {
+        0.0
+    };
+    let north = s.asin();
+    let beta_i = if southbound {
+        std::f64::consts::PI - north
+    } else {
+        north
+    };
+    let (sb, cb) = beta_i.sin_cos();
+    let beta_rot = (target_speed_m_s * sb - site_speed_m_s).atan2(target_speed_m_s * cb);
+    Some((beta_i, beta_rot))
+}
+
+/// Inclination (rad, in [0, pi]) of the flight plane through latitude `lat` at local azimuth
+/// `az`: cos i = cos(lat) sin(az), the same anywhere along the plane's great circle.
+pub fn inclination(lat: f64, az: f64) -> f64 {
+    (lat.cos() * az.sin()).clamp(-1.0, 1.0).acos()
+}
+
 /// State on the orbit (a, e) at true anomaly f; downrange is measured from here.
 pub fn orbit_state(earth: &Earth, a_m: f64, e: f64, true_anomaly_rad: f64, mass_kg: f64) -> State {
     let (r, vr, vv) = orbit::state_from_elements(earth.mu_m3_s2, a_m, e, true_anomaly_rad);

@@ -94,6 +94,8 @@ pub enum Status {
     StepSizeTooSmall,
     /// A phase's start event can never happen.
     EventUnreachable,
+    /// A crossing trigger's quantity jumped over its value instead of crossing it.
+    EventMissed,
     /// A ground launch whose thrust never exceeds its weight.
     NoLiftoff,
 }
@@ -108,6 +110,7 @@ impl Status {
             Status::NonFinite => "non_finite",
             Status::StepSizeTooSmall => "step_size_too_small",
             Status::EventUnreachable => "event_unreachable",
+            Status::EventMissed => "event_missed",
             Status::NoLiftoff => "no_liftoff",
         }
     }
@@ -617,7 +620,10 @@ impl<'m> Runner<'m> {
                 ),
             )
         } else {
-            (Status::GroundImpact, format!("{below}{}", self.waiting_for()))
+            (
+                Status::GroundImpact,
+                format!("{below}{}", self.waiting_for()),
+            )
         })
     }
 
@@ -642,11 +648,22 @@ impl<'m> Runner<'m> {
             }) => Some((*quantity, *value, *direction)),
             _ => None,
         };
-        // Orbit elements are computed only for the quantities that need them.
+        let mu = m.env.earth.mu_m3_s2;
+        // Orbit elements are computed only for the quantities that need them. A quantity that
+        // wraps (time to apogee, true anomaly) is measured from the trigger value within half a
+        // wrap either side, so its jump lies half a wrap away from the crossing, where it is a
+        // sign change against the trigger's (natural) direction (docs/problem-format.md).
         let trigger_g = |t: f64, x: &State| match crossing {
             Some((q, v, _)) => match q.local_value(t, x, &seg.forces(t, x)) {
                 Some(value) => value - v,
-                None => q.value(&seg.point(t, x), surface) - v,
+                None => {
+                    let p = seg.point(t, x);
+                    let d = q.value(&p, surface) - v;
+                    match q.wrap_range(&p.orbit, mu) {
+                        Some(range) => crate::quantity::wrap_half(d, range),
+                        None => d,
+                    }
+                }
             },
             None => 1.0,
         };
@@ -680,6 +697,7 @@ impl<'m> Runner<'m> {
         if let Some(dt) = interval {
             next_sample = (self.s.t / dt).floor() * dt + dt;
         }
+        let mut last_step = None;
         let result = integrators::integrate(
             &seg,
             self.s.t,
@@ -687,13 +705,16 @@ impl<'m> Runner<'m> {
             t_end,
             &settings,
             &events,
-            &mut |step| match interval {
-                None => rows.push(seg.point(step.t1, &step.x1)),
-                Some(dt) => {
-                    peaks.add(step.t1, &step.x1, &seg.forces(step.t1, &step.x1));
-                    while next_sample < step.t1 && rows.len() < max_rows {
-                        rows.push(seg.point(next_sample, &step.state_at(next_sample)));
-                        next_sample += dt;
+            &mut |step| {
+                last_step = Some(*step);
+                match interval {
+                    None => rows.push(seg.point(step.t1, &step.x1)),
+                    Some(dt) => {
+                        peaks.add(step.t1, &step.x1, &seg.forces(step.t1, &step.x1));
+                        while next_sample < step.t1 && rows.len() < max_rows {
+                            rows.push(seg.point(next_sample, &step.state_at(next_sample)));
+                            next_sample += dt;
+                        }
                     }
                 }
             },
@@ -734,6 +755,21 @@ impl<'m> Runner<'m> {
                 return Err((status, format!("{e}{}", self.waiting_for())));
             }
         };
+        // A trigger that fired where its function jumped through zero is a missed event.
+        let missed = match (outcome.stop, last_step, crossing) {
+            (Stop::Event { index }, Some(step), Some((q, v, _))) if index != impact_index => {
+                let g = |t: f64| trigger_g(t, &step.state_at(t));
+                jump_at(&g, outcome.t, settings.event_time_tol_s, v).map(|jump| {
+                    format!(
+                        "{} jumped across {v} at t = {:.6} s (a step of {jump:.6e} in the event function) instead of crossing it{}: the event is missed, not fired there",
+                        q.name(),
+                        outcome.t,
+                        self.waiting_for()
+                    )
+                })
+            }
+            _ => None,
+        };
         if interval.is_some() && rows.last().is_none_or(|p| p.t < outcome.t) {
             rows.push(seg.point(outcome.t, &outcome.x));
         }
@@ -756,7 +792,10 @@ impl<'m> Runner<'m> {
         Ok(match outcome.stop {
             Stop::EndTime => SegmentEnd::Time,
             Stop::Event { index } if index == impact_index => SegmentEnd::Impact,
-            Stop::Event { .. } => SegmentEnd::Trigger,
+            Stop::Event { .. } => match missed {
+                Some(reason) => return Err((Status::EventMissed, reason)),
+                None => SegmentEnd::Trigger,
+            },
         })
     }
 
@@ -843,6 +882,21 @@ impl<'m> Runner<'m> {
     }
 }
 
+/// The jump of `g` at its located root `t` (within `tol` of it), or `None` where `g` crosses
+/// zero continuously. Symmetric differences over two widths, d1 and d1/16, both far wider than
+/// the root's bracket: a continuous g gives a difference 16 times smaller over the narrower
+/// one (its slope times the width), a jump the same difference (the jump) over both.
+pub(crate) fn jump_at(g: &dyn Fn(f64) -> f64, t: f64, tol: f64, value: f64) -> Option<f64> {
+    let d1 = (256.0 * tol).max(1e-7 * t.abs().max(1.0));
+    let d2 = d1 / 16.0;
+    let (a1, b1) = (g(t - d1), g(t + d1));
+    let (a2, b2) = (g(t - d2), g(t + d2));
+    let (w1, w2) = ((b1 - a1).abs(), (b2 - a2).abs());
+    // Differences at the rounding level of g say nothing either way.
+    let noise = 1e-10 * (value.abs() + a1.abs() + b1.abs());
+    (w2 > 0.5 * w1 && w2 > noise && a2.is_finite() && b2.is_finite()).then_some(b2 - a2)
+}
+
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum EndKind {
     Next,
@@ -885,5 +939,22 @@ pub fn describe(t: &Trigger, m: &Mission) -> String {
                 Direction::Either => "in either direction",
             }
         ),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::jump_at;
+
+    #[test]
+    fn jump_at_tells_a_jump_from_a_steep_crossing() {
+        // A smooth crossing, however steep, and a step of 5 located within 1e-9 s of it.
+        assert_eq!(jump_at(&|t: f64| 1e6 * (t - 10.0), 10.0, 1e-9, 0.0), None);
+        assert_eq!(
+            jump_at(&|t: f64| (t - 10.0).sin(), 10.0 + 4e-10, 1e-9, 0.0),
+            None
+        );
+        let step = |t: f64| if t < 10.0 { -2.0 } else { 3.0 };
+        assert_eq!(jump_at(&step, 10.0 + 4e-10, 1e-9, 100.0), Some(5.0));
     }
 }

@@ -36,6 +36,9 @@ pub struct FinalState {
     pub e: f64,
     pub apogee_altitude_m: f64,
     pub perigee_altitude_m: f64,
+    /// Inclination of the flight plane (deg) from the final point's latitude and local azimuth
+    /// along it: cos i = cos(lat) sin(Az) (docs/physics.md §2).
+    pub inclination_deg: f64,
 }
 
 #[derive(Debug, Clone, Serialize, PartialEq)]
@@ -101,6 +104,10 @@ impl Summary {
                     e: q(Quantity::Eccentricity),
                     apogee_altitude_m: q(Quantity::ApogeeAltitude),
                     perigee_altitude_m: q(Quantity::PerigeeAltitude),
+                    inclination_deg: {
+                        let g = &p.f.geometry;
+                        (g.cos_lat * g.sin_az).clamp(-1.0, 1.0).acos().to_degrees()
+                    },
                 }
             }
             None => FinalState {
@@ -115,6 +122,7 @@ impl Summary {
                 e: f64::NAN,
                 apogee_altitude_m: f64::NAN,
                 perigee_altitude_m: f64::NAN,
+                inclination_deg: f64::NAN,
             },
         };
         Summary {

@@ -1,6 +1,7 @@
 //! Named flight quantities: what events, constraints and outputs refer to.
 
 use crate::dynamics::{Forces, Point, State};
+use crate::orbit::Elements;
 
 macro_rules! quantities {
     ($($variant:ident => $name:literal),* $(,)?) => {
@@ -73,6 +74,32 @@ impl Quantity {
         }
     }
 
+    /// The range over which a quantity wraps, when it does: `time_to_apogee_s` jumps from 0 to
+    /// a full period at apogee, `true_anomaly_deg` from 180 to -180. `None` for a quantity that
+    /// never jumps (`downrange_angle_deg` is the integrated angle nu, never wrapped).
+    pub fn wrap_range(self, o: &Elements, mu: f64) -> Option<f64> {
+        match self {
+            Quantity::TimeToApogee => Some(if o.a_m > 0.0 {
+                2.0 * std::f64::consts::PI * (o.a_m.powi(3) / mu).sqrt()
+            } else {
+                f64::INFINITY
+            }),
+            Quantity::TrueAnomaly => Some(360.0),
+            _ => None,
+        }
+    }
+
+    /// The direction a wrapping quantity moves in on a Kepler orbit, the only direction it may
+    /// be a crossing trigger in: time to apogee falls, true anomaly rises.
+    pub fn natural_direction(self) -> Option<crate::integrators::Direction> {
+        use crate::integrators::Direction;
+        match self {
+            Quantity::TimeToApogee => Some(Direction::Falling),
+            Quantity::TrueAnomaly => Some(Direction::Rising),
+            _ => None,
+        }
+    }
+
     /// Value from the time, state and forces alone; `None` for the orbit elements.
     pub fn local_value(self, t: f64, x: &State, f: &Forces) -> Option<f64> {
         Some(match self {
@@ -101,9 +128,34 @@ impl Quantity {
     }
 }
 
+/// `d` (a quantity minus its trigger value) brought into [-range/2, range/2) by whole wraps, so
+/// that the quantity's own jump (at `range` away from itself) sits half a range away from the
+/// trigger value. Unchanged, bit for bit, inside that interval; an infinite range changes nothing.
+pub fn wrap_half(d: f64, range: f64) -> f64 {
+    if !range.is_finite() {
+        d
+    } else if d >= 0.5 * range {
+        d - range * ((d + 0.5 * range) / range).floor()
+    } else if d < -0.5 * range {
+        d + range * ((0.5 * range - d) / range).floor()
+    } else {
+        d
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn wrap_half_keeps_the_inner_interval_and_moves_whole_ranges() {
+        assert_eq!(wrap_half(10.0, 100.0), 10.0);
+        assert_eq!(wrap_half(-50.0, 100.0), -50.0);
+        assert_eq!(wrap_half(50.0, 100.0), -50.0);
+        assert_eq!(wrap_half(260.0, 100.0), -40.0);
+        assert_eq!(wrap_half(-170.0, 100.0), 30.0);
+        assert_eq!(wrap_half(1e9, f64::INFINITY), 1e9);
+    }
 
     #[test]
     fn names_round_trip() {

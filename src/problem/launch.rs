@@ -24,8 +24,10 @@ pub enum LaunchConfig {
         latitude_deg: f64,
         #[serde(default)]
         altitude_m: f64,
-        #[serde(default = "due_east")]
-        azimuth_deg: f64,
+        azimuth_deg: Option<f64>,
+        inclination_deg: Option<f64>,
+        heading: Option<String>,
+        target_speed_m_s: Option<f64>,
         #[serde(default)]
         speed_m_s: f64,
         #[serde(default = "vertical")]
@@ -36,8 +38,10 @@ pub enum LaunchConfig {
         latitude_deg: f64,
         #[serde(default)]
         altitude_m: f64,
-        #[serde(default = "due_east")]
-        azimuth_deg: f64,
+        azimuth_deg: Option<f64>,
+        inclination_deg: Option<f64>,
+        heading: Option<String>,
+        target_speed_m_s: Option<f64>,
         rail_length_m: f64,
         elevation_deg: f64,
         #[serde(default)]
@@ -48,8 +52,10 @@ pub enum LaunchConfig {
         #[serde(default)]
         latitude_deg: f64,
         altitude_m: f64,
-        #[serde(default = "due_east")]
-        azimuth_deg: f64,
+        azimuth_deg: Option<f64>,
+        inclination_deg: Option<f64>,
+        heading: Option<String>,
+        target_speed_m_s: Option<f64>,
         speed_m_s: f64,
         #[serde(default)]
         flight_path_angle_deg: f64,
@@ -62,52 +68,163 @@ pub enum LaunchConfig {
         true_anomaly_deg: f64,
         #[serde(default)]
         latitude_deg: f64,
-        #[serde(default = "due_east")]
-        azimuth_deg: f64,
+        azimuth_deg: Option<f64>,
+        inclination_deg: Option<f64>,
+        heading: Option<String>,
+        target_speed_m_s: Option<f64>,
     },
 }
 
-fn due_east() -> f64 {
-    90.0
+/// How the flight plane is aimed: an azimuth, or an inclination and a heading.
+struct Aim<'a> {
+    latitude_deg: f64,
+    azimuth_deg: Option<f64>,
+    inclination_deg: Option<f64>,
+    heading: Option<&'a str>,
+    target_speed_m_s: Option<f64>,
 }
+
+/// The circular speed at this altitude is the default target speed of `inclination_deg`.
+pub const DEFAULT_TARGET_ALTITUDE_M: f64 = 200e3;
 fn vertical() -> f64 {
     90.0
 }
 
 impl LaunchConfig {
-    pub(crate) fn build(&self, earth: &Earth, mass_kg: f64) -> Result<LaunchStart, Invalid> {
-        let lat_az = |lat: f64, az: f64| -> Result<Plane, Invalid> {
-            finite("launch.latitude_deg", lat)?;
-            finite("launch.azimuth_deg", az)?;
-            if lat.abs() > 90.0 {
-                return Err(invalid(
-                    "launch.latitude_deg",
-                    format!("must be within [-90, 90], got {lat}"),
-                ));
-            }
-            Ok(Plane {
-                lat0: lat.to_radians(),
-                az0: az.to_radians(),
-            })
-        };
-        match *self {
+    fn aim(&self) -> Aim<'_> {
+        match self {
             LaunchConfig::Ground {
                 latitude_deg,
-                altitude_m,
                 azimuth_deg,
-                speed_m_s,
-                flight_path_angle_deg,
-                impact_altitude_m,
+                inclination_deg,
+                heading,
+                target_speed_m_s,
+                ..
+            }
+            | LaunchConfig::Rail {
+                latitude_deg,
+                azimuth_deg,
+                inclination_deg,
+                heading,
+                target_speed_m_s,
+                ..
             }
             | LaunchConfig::Air {
                 latitude_deg,
-                altitude_m,
                 azimuth_deg,
+                inclination_deg,
+                heading,
+                target_speed_m_s,
+                ..
+            }
+            | LaunchConfig::Orbit {
+                latitude_deg,
+                azimuth_deg,
+                inclination_deg,
+                heading,
+                target_speed_m_s,
+                ..
+            } => Aim {
+                latitude_deg: *latitude_deg,
+                azimuth_deg: *azimuth_deg,
+                inclination_deg: *inclination_deg,
+                heading: heading.as_deref(),
+                target_speed_m_s: *target_speed_m_s,
+            },
+        }
+    }
+
+    /// The flight plane: the launch latitude and the plane's (inertial) azimuth, given directly
+    /// (`azimuth_deg`, default 90: due east) or from `inclination_deg` and `heading`.
+    fn plane(&self, earth: &Earth) -> Result<Plane, Invalid> {
+        let aim = self.aim();
+        let lat = finite("launch.latitude_deg", aim.latitude_deg)?;
+        if lat.abs() > 90.0 {
+            return Err(invalid(
+                "launch.latitude_deg",
+                format!("must be within [-90, 90], got {lat}"),
+            ));
+        }
+        let lat0 = lat.to_radians();
+        let Some(inc) = aim.inclination_deg else {
+            for (key, given) in [
+                ("heading", aim.heading.is_some()),
+                ("target_speed_m_s", aim.target_speed_m_s.is_some()),
+            ] {
+                if given {
+                    return Err(invalid(
+                        format!("launch.{key}"),
+                        "goes with launch.inclination_deg, which is not given",
+                    ));
+                }
+            }
+            let az = finite("launch.azimuth_deg", aim.azimuth_deg.unwrap_or(90.0))?;
+            return Ok(Plane {
+                lat0,
+                az0: az.to_radians(),
+            });
+        };
+        if aim.azimuth_deg.is_some() {
+            return Err(invalid(
+                "launch.azimuth_deg",
+                "give either azimuth_deg or inclination_deg, not both",
+            ));
+        }
+        let inc = finite("launch.inclination_deg", inc)?;
+        let southbound = match aim.heading {
+            None | Some("northbound") => false,
+            Some("southbound") => true,
+            Some(other) => {
+                return Err(invalid(
+                    "launch.heading",
+                    format!("'{other}' is not one of northbound, southbound"),
+                ))
+            }
+        };
+        let target = match aim.target_speed_m_s {
+            Some(v) => positive("launch.target_speed_m_s", v)?,
+            None => {
+                (earth.mu_m3_s2 / (earth.reference_radius() + DEFAULT_TARGET_ALTITUDE_M)).sqrt()
+            }
+        };
+        let site_speed = earth.rotation_rad_s * earth.surface_radius(lat0) * lat0.cos();
+        let (az0, _) = launch::launch_azimuths(
+            lat0,
+            inc.to_radians(),
+            southbound,
+            target,
+            site_speed,
+        )
+        .ok_or_else(|| {
+            invalid(
+                "launch.inclination_deg",
+                format!(
+                    "an inclination of {inc} deg cannot be reached from latitude {lat} deg: it must lie within [{0}, {1}] deg (|latitude| to 180 - |latitude|)",
+                    lat.abs(),
+                    180.0 - lat.abs()
+                ),
+            )
+        })?;
+        Ok(Plane { lat0, az0 })
+    }
+
+    pub(crate) fn build(&self, earth: &Earth, mass_kg: f64) -> Result<LaunchStart, Invalid> {
+        let plane = self.plane(earth)?;
+        match *self {
+            LaunchConfig::Ground {
+                altitude_m,
                 speed_m_s,
                 flight_path_angle_deg,
                 impact_altitude_m,
+                ..
+            }
+            | LaunchConfig::Air {
+                altitude_m,
+                speed_m_s,
+                flight_path_angle_deg,
+                impact_altitude_m,
+                ..
             } => {
-                let plane = lat_az(latitude_deg, azimuth_deg)?;
                 finite("launch.altitude_m", altitude_m)?;
                 non_negative("launch.speed_m_s", speed_m_s)?;
                 finite("launch.flight_path_angle_deg", flight_path_angle_deg)?;
@@ -130,15 +247,13 @@ impl LaunchConfig {
                 })
             }
             LaunchConfig::Rail {
-                latitude_deg,
                 altitude_m,
-                azimuth_deg,
                 rail_length_m,
                 elevation_deg,
                 friction_coefficient,
                 impact_altitude_m,
+                ..
             } => {
-                let plane = lat_az(latitude_deg, azimuth_deg)?;
                 let rail = Rail {
                     length_m: positive("launch.rail_length_m", rail_length_m)?,
                     elevation_rad: positive("launch.elevation_deg", elevation_deg)?.to_radians(),
@@ -170,10 +285,8 @@ impl LaunchConfig {
                 semi_major_axis_m,
                 eccentricity,
                 true_anomaly_deg,
-                latitude_deg,
-                azimuth_deg,
+                ..
             } => {
-                let plane = lat_az(latitude_deg, azimuth_deg)?;
                 let a = positive("launch.semi_major_axis_m", semi_major_axis_m)?;
                 if !(0.0..1.0).contains(&eccentricity) {
                     return Err(invalid(
@@ -203,4 +316,3 @@ impl LaunchConfig {
         }
     }
 }
-

@@ -198,6 +198,7 @@ pub(crate) fn parse_trigger(
             )),
         }
     };
+    let explicit_direction = t.contains_key("direction");
     let direction = match t.get("direction") {
         None => Direction::Either,
         Some(toml::Value::String(s)) => match s.as_str() {
@@ -262,6 +263,7 @@ pub(crate) fn parse_trigger(
             ));
         }
         let value = number("value")?;
+        let direction = wrapping_direction(key, quantity, direction, explicit_direction)?;
         return Ok(Trigger::Crossing {
             quantity,
             value,
@@ -271,7 +273,7 @@ pub(crate) fn parse_trigger(
     let Some(&first) = keys.first() else {
         return Err(invalid(
             key,
-            "empty start condition: give e.g. time_s, elapsed_s, burnout, apogee or a quantity",
+            "empty start condition: give e.g. time_s, elapsed_s, burnout, apogee, perigee or a quantity",
         ));
     };
     match first {
@@ -289,17 +291,62 @@ pub(crate) fn parse_trigger(
             }),
             _ => Err(invalid(format!("{key}.apogee"), "write apogee = true")),
         },
+        "perigee" => match &t["perigee"] {
+            toml::Value::Boolean(true) => one(Trigger::Crossing {
+                quantity: Quantity::Vr,
+                value: 0.0,
+                direction: Direction::Rising,
+            }),
+            _ => Err(invalid(format!("{key}.perigee"), "write perigee = true")),
+        },
         name => match Quantity::from_name(name) {
             Some(quantity) => one(Trigger::Crossing {
                 quantity,
                 value: number(name)?,
-                direction,
+                direction: wrapping_direction(key, quantity, direction, explicit_direction)?,
             }),
             None => Err(invalid(
                 format!("{key}.{name}"),
-                format!("unknown start condition '{name}': use time_s, elapsed_s, burnout, apogee, quantity/value, or a quantity name such as altitude_m"),
+                format!("unknown start condition '{name}': use time_s, elapsed_s, burnout, apogee, perigee, quantity/value, or a quantity name such as altitude_m"),
             )),
         },
     }
 }
 
+/// A quantity that wraps (time to apogee, true anomaly) is a crossing trigger only in the
+/// direction it moves on a Kepler orbit, which is also its default: its jump is a sign change the
+/// other way, half a wrap from the trigger value (`mission`), so it never fires the phase.
+fn wrapping_direction(
+    key: &str,
+    quantity: Quantity,
+    direction: Direction,
+    explicit: bool,
+) -> Result<Direction, Invalid> {
+    let Some(natural) = quantity.natural_direction() else {
+        return Ok(direction);
+    };
+    if !explicit || direction == natural {
+        return Ok(natural);
+    }
+    let (name, word) = match natural {
+        Direction::Falling => ("falling", "falls"),
+        _ => ("rising", "rises"),
+    };
+    let (jump, instead) = match quantity {
+        Quantity::TimeToApogee => (
+            "jumps from 0 to a full period at every apogee",
+            "use direction = \"falling\" (the default), `apogee = true` for the apogee itself, or `elapsed_s` for a fixed coast",
+        ),
+        _ => (
+            "jumps from 180 to -180 at every apogee",
+            "use direction = \"rising\" (the default), `apogee = true` / `perigee = true` for the apsides, or `elapsed_s` for a fixed coast",
+        ),
+    };
+    Err(invalid(
+        format!("{key}.direction"),
+        format!(
+            "{} {jump} and only {word} in between on a coast, so it can start a phase only {name}: {instead}",
+            quantity.name()
+        ),
+    ))
+}
