@@ -368,16 +368,9 @@ fn render(chart: &Chart) -> String {
             "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{}\" height=\"{}\"><text x=\"10\" y=\"20\">{}</text></svg>",
             SIZE.0,
             SIZE.1,
-            escape(&format!("{}: plot failed: {e}", chart.caption))
+            crate::report::escape(&format!("{}: plot failed: {e}", chart.caption))
         ),
     }
-}
-
-fn escape(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
 }
 
 fn try_render(chart: &Chart) -> Result<String, String> {

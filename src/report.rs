@@ -275,25 +275,6 @@ fn optimization(o: &mut String, opt: &Value) {
     o.push_str("</table>\n");
 }
 
-/// A file stem safe to use as a file name in `dir`.
-fn safe_stem(stem: &str) -> String {
-    let s: String = stem
-        .chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || c == '_' || c == '-' {
-                c
-            } else {
-                '_'
-            }
-        })
-        .collect();
-    if s.is_empty() {
-        "plot".to_string()
-    } else {
-        s
-    }
-}
-
 /// Write each SVG as `dir/<stem>.svg` and the report as `dir/report.html`.
 pub fn write(
     dir: &Path,
@@ -303,7 +284,10 @@ pub fn write(
 ) -> Result<(), OutputError> {
     for (stem, svg) in svgs {
         write_atomic(
-            &dir.join(format!("{}.svg", safe_stem(stem))),
+            &dir.join(format!(
+                "{}.svg",
+                crate::output::folder_name(stem).unwrap_or_else(|| "plot".into())
+            )),
             svg.as_bytes(),
         )?;
     }
