@@ -206,10 +206,8 @@ fn optimize(
         Err(code) => return code,
     };
     if problem.formulation.is_none() {
-        eprintln!(
-            "error: {}: the problem has no [optimize] section",
-            file.display()
-        );
+        let e = problem.error_at("optimize", "the problem has no [optimize] section to optimize");
+        eprintln!("error: {e}");
         return ExitCode::from(2);
     }
     let dir = match out_dir(out, &folder) {

@@ -648,3 +648,27 @@ fn ground_impact_before_the_last_phase_exits_1_and_writes_results() {
     );
     assert!(h[..h.len() - 1].iter().all(|&x| x > 0.0));
 }
+
+#[test]
+fn a_wrong_type_inside_a_tagged_table_names_its_key() {
+    // `[launch]` is chosen by its `kind`: serde reports the wrong type at the table; the message
+    // must still name the key and its line.
+    let text = edit(ATMOS_06, "altitude_m = 9144.0", "altitude_m = \"high\"");
+    refused(&text, Some("launch.altitude_m"), "altitude_m = \"high\"");
+}
+
+#[test]
+fn a_file_that_is_not_utf8_is_placed_at_its_first_bad_byte() {
+    let tmp = tempfile::tempdir().unwrap();
+    let problem = tmp.path().join("problem.toml");
+    let mut bytes = ATMOS_06.as_bytes().to_vec();
+    let at = ATMOS_06.find("[launch]").unwrap();
+    bytes.insert(at, 0xff);
+    std::fs::write(&problem, &bytes).unwrap();
+    let run = simulate(&problem, &tmp.path().join("out"));
+    assert_eq!(run.code, Some(2), "{}", run.stderr);
+    let line = line_of(ATMOS_06, "[launch]");
+    let expected = format!("error: {}:{line}:1: ", problem.display());
+    assert!(run.stderr.starts_with(&expected), "{}", run.stderr);
+    assert!(run.stderr.contains("not UTF-8"), "{}", run.stderr);
+}

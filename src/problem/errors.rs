@@ -128,7 +128,55 @@ pub(crate) fn deserialize_error(source: &str, file: &str, e: &toml::de::Error) -
             _ => message,
         };
     }
+    // In a table chosen by a tag (`kind`, `law`) serde reports a wrong type at the table: find
+    // the key inside it whose value has the type it names.
+    if let Some(found) = message
+        .strip_prefix("invalid type: ")
+        .and_then(|m| m.split(", expected").next())
+    {
+        if let Some(child) = child_of_type(source, &key, found) {
+            key = child;
+            span = span_of(source, &key).unwrap_or(span);
+        }
+    }
     located(source, file, Some(span), Some(key), message)
+}
+
+/// The first key directly inside the table at `key` whose value serde would describe as
+/// `found` (`string "text"`, `boolean `true``, `integer `3``, `sequence`, `map`).
+fn child_of_type(source: &str, key: &str, found: &str) -> Option<String> {
+    let root: toml::Value = toml::from_str(source).ok()?;
+    let toml::Value::Table(t) = KeyPath::parse(key)?.lookup(&root)? else {
+        return None;
+    };
+    let matches = |v: &toml::Value| match v {
+        toml::Value::String(s) => found == format!("string {s:?}"),
+        toml::Value::Boolean(b) => found == format!("boolean `{b}`"),
+        toml::Value::Integer(i) => found == format!("integer `{i}`"),
+        toml::Value::Array(_) => found == "sequence",
+        toml::Value::Table(_) => found == "map",
+        _ => false,
+    };
+    t.iter()
+        .find(|(_, v)| matches(v))
+        .map(|(k, _)| format!("{key}.{k}"))
+}
+
+/// A file that is not UTF-8 text, placed at its first bad byte.
+pub(crate) fn not_utf8(bytes: &[u8], file: &str, e: &std::str::Utf8Error) -> ProblemError {
+    let good = &bytes[..e.valid_up_to()];
+    let text = String::from_utf8_lossy(good);
+    let (line, column) = line_column(&text, text.len());
+    ProblemError::Invalid {
+        file: file.to_string(),
+        key: None,
+        line: Some(line),
+        column: Some(column),
+        message: format!(
+            "the file is not UTF-8 text (byte 0x{:02x})",
+            bytes[e.valid_up_to()]
+        ),
+    }
 }
 
 fn line_column(source: &str, offset: usize) -> (usize, usize) {

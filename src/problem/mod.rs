@@ -99,11 +99,12 @@ impl Problem {
 /// Read, parse and validate a problem file.
 pub fn load(path: &Path) -> Result<Problem, ProblemError> {
     let file = path.display().to_string();
-    let source = std::fs::read_to_string(path).map_err(|source| ProblemError::Io {
+    let bytes = std::fs::read(path).map_err(|source| ProblemError::Io {
         file: file.clone(),
         source,
     })?;
-    parse(&source, &file)
+    let source = std::str::from_utf8(&bytes).map_err(|e| errors::not_utf8(&bytes, &file, &e))?;
+    parse(source, &file)
 }
 
 /// Parse and validate problem text; `file` names it in errors.
