@@ -252,14 +252,20 @@ fn optimize(
         }
     };
     let r = &opt.result;
+    let objective = format!("{} = {:.6}", opt.objective_name(), opt.objective_value());
+    let payload = match opt.payload_kg() {
+        Some(p) if opt.objective_name() != "vehicle.payload_mass_kg" => {
+            format!("{objective}, payload {p:.3} kg")
+        }
+        _ => objective,
+    };
     println!(
-        "{}: {} after {} iterations ({} evaluations, {:.2} s): objective {:.9e}, violation {:.2e}, KKT {:.2e} -> {}",
+        "{}: {} after {} iterations ({} evaluations, {:.2} s): {payload}, violation {:.2e}, KKT {:.2e} -> {}",
         problem.mission.name,
         optimizer::status_name(&r.status),
         r.iterations,
         r.evaluations,
         opt.wall_time_s,
-        r.objective,
         r.max_violation,
         r.kkt_optimality,
         dir.display()

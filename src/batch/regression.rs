@@ -72,11 +72,16 @@ pub(super) fn compare(rows: &mut [Row], baseline: &[Row], tol: f64, quiet: bool)
 /// One line per problem, then the counts.
 pub(super) fn print_table(summary: &BatchSummary, out: &Path) {
     for r in &summary.problems {
+        let payload = r
+            .payload_kg
+            .filter(|&p| p > 0.0)
+            .map_or(String::new(), |p| format!("payload {p:.3} kg"));
         println!(
-            "{:<20} {:<8} {} {}",
+            "{:<20} {:<8} {:<28} {:<20} {}",
             r.status,
             r.mode,
             r.folder,
+            payload,
             if r.error.is_empty() {
                 String::new()
             } else {

@@ -109,6 +109,41 @@ pub fn optimize(
     })
 }
 
+impl Optimum {
+    /// The objective at the optimum in its own unit (kg, s, ...), not scaled or negated.
+    pub fn objective_value(&self) -> f64 {
+        let surface = self.mission.env.earth.reference_radius();
+        match (self.shooting.objective.target, self.flight.last()) {
+            (formulation::ObjectiveTarget::Design(i), _) => self.design[i],
+            (formulation::ObjectiveTarget::PropellantUsed, _) => self.flight.propellant_used_kg,
+            (formulation::ObjectiveTarget::Final(q), Some(last)) => q.value(&last.point, surface),
+            (formulation::ObjectiveTarget::Final(_), None) => f64::NAN,
+        }
+    }
+
+    /// What the objective names, with its unit in the name (`final.mass_kg`).
+    pub fn objective_name(&self) -> String {
+        match self.shooting.objective.target {
+            formulation::ObjectiveTarget::Design(i) => self.shooting.variables[i].name.clone(),
+            formulation::ObjectiveTarget::PropellantUsed => "propellant_used_kg".into(),
+            formulation::ObjectiveTarget::Final(q) => format!("final.{}", q.name()),
+        }
+    }
+
+    /// The payload: the designed payload mass, else the vehicle's (none without one).
+    pub fn payload_kg(&self) -> Option<f64> {
+        let designed = self
+            .shooting
+            .variables
+            .iter()
+            .position(|v| v.target == crate::design::Target::PayloadMass);
+        match designed {
+            Some(i) => Some(self.design[i]),
+            None => Some(self.mission.vehicle.payload_mass_kg).filter(|&m| m > 0.0),
+        }
+    }
+}
+
 /// Short machine name of an SQP status.
 pub fn status_name(s: &SqpStatus) -> &'static str {
     s.name()
