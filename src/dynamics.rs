@@ -313,6 +313,18 @@ impl<'a> Segment<'a> {
         use_forces(f)
     }
 
+    /// Thrust (N) and mass flow (kg/s) of the burning engines together at time `t` and ambient
+    /// pressure `pressure_pa`.
+    pub fn propulsion(&self, t: f64, pressure_pa: f64) -> (f64, f64) {
+        let (mut thrust_n, mut mass_flow_kg_s) = (0.0, 0.0);
+        for b in &self.engines {
+            let tb = b.burn_time(t);
+            thrust_n += b.engine.thrust(tb, b.throttle, pressure_pa);
+            mass_flow_kg_s += b.engine.mass_flow(tb) * b.throttle;
+        }
+        (thrust_n, mass_flow_kg_s)
+    }
+
     fn evaluate(&self, t: f64, x: &State) -> Forces {
         let env = self.env;
         let geometry = self.frame.geometry(x.nu_rad);
@@ -345,12 +357,7 @@ impl<'a> Segment<'a> {
             Some(aero) if q_pa > 0.0 => aero.forces(q_pa, mach, alpha_rad, x.mass_kg),
             _ => (0.0, 0.0),
         };
-        let (mut thrust_n, mut mass_flow_kg_s) = (0.0, 0.0);
-        for b in &self.engines {
-            let tb = b.burn_time(t);
-            thrust_n += b.engine.thrust(tb, b.throttle, air.pressure_pa);
-            mass_flow_kg_s += b.engine.mass_flow(tb) * b.throttle;
-        }
+        let (thrust_n, mass_flow_kg_s) = self.propulsion(t, air.pressure_pa);
         Forces {
             geometry,
             altitude_m,

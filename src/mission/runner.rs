@@ -1,263 +1,51 @@
-//! The mission sequence: phases started by events, their actions, and the flight runner.
+//! The flight runner: phase after phase, each a segment integrated to its end (a time, a
+//! burnout, the next phase's crossing event or ground impact), with the phases' actions and the
+//! checks for a vehicle that stays on the ground.
 
-use crate::dynamics::{Burning, Environment, Forces, Point, Segment, State};
+use super::{
+    describe, AeroChoice, EventRecord, Flight, Mission, Peaks, Record, Resume, Status, Trigger,
+    MAX_OUTPUT_ROWS,
+};
+use crate::dynamics::{Burning, Point, Segment, State};
 use crate::integrators::{self, Direction, Event, IntegrationError, Settings, Stop, System};
-use crate::quantity::Quantity;
 use crate::steering::Steering;
-use crate::vehicle::{Aero, Vehicle};
-
-/// What starts a phase.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Trigger {
-    /// Absolute flight time (s).
-    Time(f64),
-    /// Time since the previous phase started (s).
-    Elapsed(f64),
-    /// The named stage's propellant is exhausted.
-    Burnout(usize),
-    /// A quantity crosses a value in a direction (apogee passage is Vr falling through 0).
-    Crossing {
-        quantity: Quantity,
-        value: f64,
-        direction: Direction,
-    },
-}
-
-/// What happens when a phase starts, in this order: jettison, cut-off, ignite, throttle.
-#[derive(Debug, Clone, PartialEq, Default)]
-pub struct Actions {
-    pub jettison_stages: Vec<usize>,
-    pub jettison_masses: Vec<usize>,
-    pub cutoff: Vec<usize>,
-    pub ignite: Vec<usize>,
-    /// (stage, throttle); applies to stages burning after ignition.
-    pub throttle: Vec<(usize, f64)>,
-}
-
-/// Aerodynamics in a phase: none (vacuum flight) or one of the mission's models.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum AeroChoice {
-    Off,
-    Model(usize),
-}
-
-/// One phase. `None` settings carry over from the phase before.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Phase {
-    pub name: String,
-    pub start: Trigger,
-    pub actions: Actions,
-    pub steering: Option<Steering>,
-    pub aero: Option<AeroChoice>,
-    pub integrator: Option<Settings>,
-    /// The flight ends when this phase starts.
-    pub terminate: bool,
-    /// The phase fails with `time_limit` when the next one has not started this long after it.
-    pub max_duration_s: Option<f64>,
-}
-
-/// A rail the vehicle rides before free flight (docs/physics.md §3).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Rail {
-    pub length_m: f64,
-    pub elevation_rad: f64,
-    pub friction_coefficient: f64,
-}
-
-#[derive(Debug, Clone, PartialEq)]
-pub struct Mission {
-    pub name: String,
-    pub env: Environment,
-    pub vehicle: Vehicle,
-    pub aero: Vec<Aero>,
-    /// Inertial state at t = 0 (for a rail launch, at the foot of the rail).
-    pub initial_state: State,
-    pub rail: Option<Rail>,
-    /// Altitude at which the flight hits the ground (terrain height).
-    pub impact_altitude_m: f64,
-    pub phases: Vec<Phase>,
-    pub integrator: Settings,
-    pub max_time_s: f64,
-    /// Output sample spacing (s); `None` records every integrator step.
-    pub output_interval_s: Option<f64>,
-}
-
-/// How a flight ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Status {
-    /// A terminating phase started.
-    Completed,
-    GroundImpact,
-    TimeLimit,
-    StepLimit,
-    NonFinite,
-    StepSizeTooSmall,
-    /// A phase's start event can never happen.
-    EventUnreachable,
-    /// A crossing trigger's quantity jumped over its value instead of crossing it.
-    EventMissed,
-    /// A ground launch whose thrust never exceeds its weight.
-    NoLiftoff,
-}
-
-impl Status {
-    pub fn name(self) -> &'static str {
-        match self {
-            Status::Completed => "completed",
-            Status::GroundImpact => "ground_impact",
-            Status::TimeLimit => "time_limit",
-            Status::StepLimit => "step_limit",
-            Status::NonFinite => "non_finite",
-            Status::StepSizeTooSmall => "step_size_too_small",
-            Status::EventUnreachable => "event_unreachable",
-            Status::EventMissed => "event_missed",
-            Status::NoLiftoff => "no_liftoff",
-        }
-    }
-}
-
-#[derive(Debug, Clone, PartialEq)]
-pub struct EventRecord {
-    pub name: String,
-    pub time_s: f64,
-}
-
-/// One output row.
-#[derive(Debug, Clone, Copy)]
-pub struct Record {
-    pub phase: usize,
-    pub point: Point,
-}
-
-#[derive(Debug, Clone)]
-pub struct Flight {
-    pub status: Status,
-    /// Why the flight ended, in words.
-    pub reason: String,
-    pub records: Vec<Record>,
-    pub events: Vec<EventRecord>,
-    /// Inertial downrange distance, x += (r_k + r_k+1)/2 (nu_k+1 - nu_k) (docs/physics.md §1).
-    pub downrange_m: Vec<f64>,
-    /// Propellant burned by all stages (kg).
-    pub propellant_used_kg: f64,
-    /// Peaks over every integrator step, whatever the output sampling.
-    pub peaks: Peaks,
-}
-
-/// Air speed (m/s) below which the angle of attack is not counted: it means nothing at rest
-/// relative to the air (on the pad).
-pub const MIN_AIR_SPEED_FOR_ALPHA_M_S: f64 = 1.0;
-
-/// Largest loads of a flight.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Peaks {
-    pub max_q_pa: f64,
-    pub max_q_time_s: f64,
-    pub max_alpha_deg: f64,
-    pub max_axial_accel_g: f64,
-}
-
-impl Peaks {
-    fn add(&mut self, t: f64, x: &State, f: &Forces) {
-        if f.q_pa > self.max_q_pa {
-            self.max_q_pa = f.q_pa;
-            self.max_q_time_s = t;
-        }
-        if f.air_speed_m_s > MIN_AIR_SPEED_FOR_ALPHA_M_S {
-            self.max_alpha_deg = self.max_alpha_deg.max(f.alpha_rad.to_degrees().abs());
-        }
-        self.max_axial_accel_g = self.max_axial_accel_g.max(f.axial_accel_g(x.mass_kg));
-    }
-}
-
-impl Flight {
-    pub fn last(&self) -> Option<&Record> {
-        self.records.last()
-    }
-}
 
 /// Per-stage bookkeeping during a flight.
 #[derive(Debug, Clone, Copy)]
-struct StageState {
-    attached: bool,
-    burning: bool,
-    throttle: f64,
-    burn_time_s: f64,
-    used_kg: f64,
+pub(super) struct StageState {
+    pub(super) attached: bool,
+    pub(super) burning: bool,
+    pub(super) throttle: f64,
+    pub(super) burn_time_s: f64,
+    pub(super) used_kg: f64,
 }
 
 /// Where a flight is: everything the runner carries from step to step besides its output.
 #[derive(Debug, Clone)]
-struct RunState {
-    t: f64,
-    x: State,
-    stages: Vec<StageState>,
-    masses_attached: Vec<bool>,
-    steering: Steering,
-    steering_start_s: f64,
-    aero: AeroChoice,
-    settings: Settings,
-    phase: usize,
-    phase_start_s: f64,
-    steps_left: usize,
+pub(super) struct RunState {
+    pub(super) t: f64,
+    pub(super) x: State,
+    pub(super) stages: Vec<StageState>,
+    pub(super) masses_attached: Vec<bool>,
+    pub(super) steering: Steering,
+    pub(super) steering_start_s: f64,
+    pub(super) aero: AeroChoice,
+    pub(super) settings: Settings,
+    pub(super) phase: usize,
+    pub(super) phase_start_s: f64,
+    pub(super) steps_left: usize,
 }
 
-struct Runner<'m> {
-    m: &'m Mission,
-    s: RunState,
-    flight: Flight,
+pub(super) struct Runner<'m> {
+    pub(super) m: &'m Mission,
+    pub(super) s: RunState,
+    pub(super) flight: Flight,
     /// Filled when recording: the state just before each phase (after the first) starts.
-    resumes: Option<Vec<Resume>>,
-}
-
-/// The flight's state just before a phase starts: a flight whose inputs differ only from that
-/// phase on can resume here instead of flying again from launch, with the same bits.
-#[derive(Debug, Clone)]
-pub struct Resume {
-    /// The phase about to start.
-    pub phase: usize,
-    state: RunState,
-    records: usize,
-    events: usize,
-    peaks: Peaks,
-}
-
-/// Fly the mission from launch to its end.
-pub fn fly(m: &Mission) -> Flight {
-    let mut run = Runner::new(m, false);
-    run.start_phase(0);
-    run.fly();
-    run.finish()
-}
-
-/// Fly from launch and keep a [`Resume`] point at the start of every phase after the first
-/// (`resumes[k - 1]` is phase k's).
-pub fn fly_recording(m: &Mission) -> (Flight, Vec<Resume>) {
-    let mut run = Runner::new(m, true);
-    run.start_phase(0);
-    run.fly();
-    let resumes = run.resumes.take().unwrap_or_default();
-    (run.finish(), resumes)
-}
-
-/// Fly `m` from `from`, a resume point of `nominal`: a flight of a mission identical to `m`
-/// before phase `from.phase` starts. Bit-identical to flying `m` from launch.
-pub fn fly_resumed(m: &Mission, nominal: &Flight, from: &Resume) -> Flight {
-    let mut run = Runner::new(m, false);
-    run.s = from.state.clone();
-    run.flight.records = nominal.records[..from.records].to_vec();
-    run.flight.downrange_m = nominal.downrange_m[..from.records].to_vec();
-    run.flight.events = nominal.events[..from.events].to_vec();
-    run.flight.peaks = from.peaks;
-    run.start_phase(from.phase);
-    if !m.phases[from.phase].terminate {
-        run.fly_phases();
-    }
-    run.finish()
+    pub(super) resumes: Option<Vec<Resume>>,
 }
 
 impl<'m> Runner<'m> {
-    fn new(m: &'m Mission, record_resumes: bool) -> Runner<'m> {
+    pub(super) fn new(m: &'m Mission, record_resumes: bool) -> Runner<'m> {
         let first = &m.phases[0];
         Runner {
             m,
@@ -296,12 +84,12 @@ impl<'m> Runner<'m> {
         }
     }
 
-    fn finish(mut self) -> Flight {
+    pub(super) fn finish(mut self) -> Flight {
         self.flight.propellant_used_kg = self.s.stages.iter().map(|s| s.used_kg).sum();
         self.flight
     }
 
-    fn segment(&self) -> Segment<'_> {
+    pub(super) fn segment(&self) -> Segment<'_> {
         let m = self.m;
         let engines = m
             .vehicle
@@ -329,7 +117,7 @@ impl<'m> Runner<'m> {
         )
     }
 
-    fn record(&mut self, p: Point) {
+    pub(super) fn record(&mut self, p: Point) {
         let dr = match (self.flight.records.last(), self.flight.downrange_m.last()) {
             (Some(prev), Some(&d)) => {
                 d + 0.5 * (prev.point.x.r_m + p.x.r_m) * (p.x.nu_rad - prev.point.x.nu_rad)
@@ -344,7 +132,7 @@ impl<'m> Runner<'m> {
         });
     }
 
-    fn event(&mut self, name: String) {
+    pub(super) fn event(&mut self, name: String) {
         self.flight.events.push(EventRecord {
             name,
             time_s: self.s.t,
@@ -352,7 +140,7 @@ impl<'m> Runner<'m> {
     }
 
     /// Apply phase `i`'s actions and settings at the current time.
-    fn start_phase(&mut self, i: usize) {
+    pub(super) fn start_phase(&mut self, i: usize) {
         if i > 0 {
             if let Some(resumes) = &mut self.resumes {
                 resumes.push(Resume {
@@ -420,12 +208,12 @@ impl<'m> Runner<'m> {
         self.record(p);
     }
 
-    fn stop(&mut self, status: Status, reason: String) {
+    pub(super) fn stop(&mut self, status: Status, reason: String) {
         self.flight.status = status;
         self.flight.reason = reason;
     }
 
-    fn waiting_for(&self) -> String {
+    pub(super) fn waiting_for(&self) -> String {
         match self.m.phases.get(self.s.phase + 1) {
             Some(next) => format!(
                 " in phase '{}' while waiting for phase '{}' ({})",
@@ -437,7 +225,7 @@ impl<'m> Runner<'m> {
         }
     }
 
-    fn fly(&mut self) {
+    pub(super) fn fly(&mut self) {
         let m = self.m;
         if m.phases[0].terminate {
             return self.stop(Status::Completed, "the first phase ends the flight".into());
@@ -451,7 +239,7 @@ impl<'m> Runner<'m> {
     }
 
     /// Fly phase after phase until the flight ends.
-    fn fly_phases(&mut self) {
+    pub(super) fn fly_phases(&mut self) {
         let m = self.m;
         loop {
             let next = m.phases.get(self.s.phase + 1);
@@ -798,88 +586,6 @@ impl<'m> Runner<'m> {
             },
         })
     }
-
-    /// Ride the rail, dV/dt = T/m - D/m - g (sin g_rail + Cf cos g_rail), then hand over
-    /// (docs/physics.md §3).
-    fn fly_rail(&mut self, rail: Rail) -> Result<(), (Status, String)> {
-        let m = self.m;
-        let seg = self.segment();
-        let env = &m.env;
-        let x0 = self.s.x;
-        let (s_el, c_el) = rail.elevation_rad.sin_cos();
-        let geo = seg.frame().geometry(x0.nu_rad);
-        let h0 = env.altitude(x0.r_m, &geo);
-        let g = -env.earth.gravity(x0.r_m, geo.sin_lat, geo.cos_lat).0;
-        // Rail state: [speed along the rail, distance along it, mass].
-        let rhs = |t: f64, y: &[f64; 3]| -> [f64; 3] {
-            let h = h0 + y[1] * s_el;
-            let air = env.atmosphere.at(h);
-            let q = 0.5 * air.density_kg_m3 * y[0] * y[0];
-            let mach = y[0] / air.speed_of_sound_m_s.max(1e-9);
-            let drag = seg.aero.map_or(0.0, |a| a.forces(q, mach, 0.0, y[2]).0);
-            let (mut thrust, mut mdot) = (0.0, 0.0);
-            for b in &seg.engines {
-                thrust += b.engine.thrust(b.burn_time(t), b.throttle, air.pressure_pa);
-                mdot += b.engine.mass_flow(b.burn_time(t)) * b.throttle;
-            }
-            let accel = (thrust - drag) / y[2] - g * (s_el + rail.friction_coefficient * c_el);
-            // Held on the rail until thrust overcomes gravity and friction.
-            let accel = if y[0] <= 0.0 { accel.max(0.0) } else { accel };
-            [accel, y[0], -mdot]
-        };
-        let end = |_: f64, y: &[f64; 3]| y[1] - rail.length_m;
-        let events = [Event {
-            g: &end,
-            direction: Direction::Rising,
-        }];
-        let out = integrators::integrate(
-            &rhs,
-            0.0,
-            &[0.0, 0.0, x0.mass_kg],
-            m.max_time_s,
-            &self.s.settings,
-            &events,
-            &mut |_| {},
-        )
-        .map_err(|e| (Status::NonFinite, format!("on the rail: {e}")))?;
-        if !matches!(out.stop, Stop::Event { .. }) {
-            return Err((
-                Status::TimeLimit,
-                format!(
-                    "the vehicle did not leave the rail within {} s",
-                    m.max_time_s
-                ),
-            ));
-        }
-        let [v, _, mass] = out.x;
-        let r = x0.r_m + rail.length_m * s_el;
-        // Rail exit state (docs/physics.md §3): Vr = V sin g, Vv = V cos g, nu = l cos g / r.
-        let nu = if env.earth.is_flat() {
-            rail.length_m * c_el / env.earth.reference_radius()
-        } else {
-            rail.length_m * c_el / r
-        };
-        self.s.x = State {
-            vr_m_s: v * s_el,
-            vv_m_s: v * c_el + env.earth.rotation_rad_s * r * env.plane.cos_inclination(),
-            r_m: r,
-            nu_rad: x0.nu_rad + nu,
-            mass_kg: mass,
-        };
-        let dt = out.t;
-        self.s.t = dt;
-        for (k, s) in self.s.stages.iter_mut().enumerate() {
-            if s.burning {
-                let engine = &m.vehicle.stages[k].engine;
-                s.used_kg += engine.propellant_burned(dt, s.throttle);
-                s.burn_time_s = dt;
-            }
-        }
-        self.event("rail_exit".into());
-        let p = self.segment().point(self.s.t, &self.s.x);
-        self.record(p);
-        Ok(())
-    }
 }
 
 /// The jump of `g` at its located root `t` (within `tol` of it), or `None` where `g` crosses
@@ -908,9 +614,6 @@ enum EndKind {
     Coast(f64),
 }
 
-/// Most rows a flight sampled at `output.interval_s` may write.
-pub const MAX_OUTPUT_ROWS: usize = 1_000_000;
-
 /// How long a coast may wait for a crossing, in orbital periods.
 const COAST_PERIODS: f64 = 1.05;
 
@@ -918,28 +621,6 @@ enum SegmentEnd {
     Time,
     Trigger,
     Impact,
-}
-
-/// A trigger in words, for status messages.
-pub fn describe(t: &Trigger, m: &Mission) -> String {
-    match t {
-        Trigger::Time(t) => format!("time_s = {t}"),
-        Trigger::Elapsed(dt) => format!("elapsed_s = {dt}"),
-        Trigger::Burnout(k) => format!("burnout of stage '{}'", m.vehicle.stages[*k].name),
-        Trigger::Crossing {
-            quantity,
-            value,
-            direction,
-        } => format!(
-            "{} crossing {value} {}",
-            quantity.name(),
-            match direction {
-                Direction::Rising => "rising",
-                Direction::Falling => "falling",
-                Direction::Either => "in either direction",
-            }
-        ),
-    }
 }
 
 #[cfg(test)]

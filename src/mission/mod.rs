@@ -1,0 +1,253 @@
+//! The mission: its phases, the events that start them and their actions, and the flight that
+//! results. The runner that flies it is in `runner`, the rail ride before free flight in `rail`.
+
+mod rail;
+mod runner;
+
+use crate::dynamics::{Environment, Forces, Point, State};
+use crate::integrators::{Direction, Settings};
+use crate::quantity::Quantity;
+use crate::steering::Steering;
+use crate::vehicle::{Aero, Vehicle};
+use runner::{RunState, Runner};
+
+/// What starts a phase.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Trigger {
+    /// Absolute flight time (s).
+    Time(f64),
+    /// Time since the previous phase started (s).
+    Elapsed(f64),
+    /// The named stage's propellant is exhausted.
+    Burnout(usize),
+    /// A quantity crosses a value in a direction (apogee passage is Vr falling through 0).
+    Crossing {
+        quantity: Quantity,
+        value: f64,
+        direction: Direction,
+    },
+}
+
+/// What happens when a phase starts, in this order: jettison, cut-off, ignite, throttle.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Actions {
+    pub jettison_stages: Vec<usize>,
+    pub jettison_masses: Vec<usize>,
+    pub cutoff: Vec<usize>,
+    pub ignite: Vec<usize>,
+    /// (stage, throttle); applies to stages burning after ignition.
+    pub throttle: Vec<(usize, f64)>,
+}
+
+/// Aerodynamics in a phase: none (vacuum flight) or one of the mission's models.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum AeroChoice {
+    Off,
+    Model(usize),
+}
+
+/// One phase. `None` settings carry over from the phase before.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Phase {
+    pub name: String,
+    pub start: Trigger,
+    pub actions: Actions,
+    pub steering: Option<Steering>,
+    pub aero: Option<AeroChoice>,
+    pub integrator: Option<Settings>,
+    /// The flight ends when this phase starts.
+    pub terminate: bool,
+    /// The phase fails with `time_limit` when the next one has not started this long after it.
+    pub max_duration_s: Option<f64>,
+}
+
+/// A rail the vehicle rides before free flight (docs/physics.md §3).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rail {
+    pub length_m: f64,
+    pub elevation_rad: f64,
+    pub friction_coefficient: f64,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Mission {
+    pub name: String,
+    pub env: Environment,
+    pub vehicle: Vehicle,
+    pub aero: Vec<Aero>,
+    /// Inertial state at t = 0 (for a rail launch, at the foot of the rail).
+    pub initial_state: State,
+    pub rail: Option<Rail>,
+    /// Altitude at which the flight hits the ground (terrain height).
+    pub impact_altitude_m: f64,
+    pub phases: Vec<Phase>,
+    pub integrator: Settings,
+    pub max_time_s: f64,
+    /// Output sample spacing (s); `None` records every integrator step.
+    pub output_interval_s: Option<f64>,
+}
+
+/// How a flight ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Status {
+    /// A terminating phase started.
+    Completed,
+    GroundImpact,
+    TimeLimit,
+    StepLimit,
+    NonFinite,
+    StepSizeTooSmall,
+    /// A phase's start event can never happen.
+    EventUnreachable,
+    /// A crossing trigger's quantity jumped over its value instead of crossing it.
+    EventMissed,
+    /// A ground launch whose thrust never exceeds its weight.
+    NoLiftoff,
+}
+
+impl Status {
+    pub fn name(self) -> &'static str {
+        match self {
+            Status::Completed => "completed",
+            Status::GroundImpact => "ground_impact",
+            Status::TimeLimit => "time_limit",
+            Status::StepLimit => "step_limit",
+            Status::NonFinite => "non_finite",
+            Status::StepSizeTooSmall => "step_size_too_small",
+            Status::EventUnreachable => "event_unreachable",
+            Status::EventMissed => "event_missed",
+            Status::NoLiftoff => "no_liftoff",
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct EventRecord {
+    pub name: String,
+    pub time_s: f64,
+}
+
+/// One output row.
+#[derive(Debug, Clone, Copy)]
+pub struct Record {
+    pub phase: usize,
+    pub point: Point,
+}
+
+#[derive(Debug, Clone)]
+pub struct Flight {
+    pub status: Status,
+    /// Why the flight ended, in words.
+    pub reason: String,
+    pub records: Vec<Record>,
+    pub events: Vec<EventRecord>,
+    /// Inertial downrange distance, x += (r_k + r_k+1)/2 (nu_k+1 - nu_k) (docs/physics.md §1).
+    pub downrange_m: Vec<f64>,
+    /// Propellant burned by all stages (kg).
+    pub propellant_used_kg: f64,
+    /// Peaks over every integrator step, whatever the output sampling.
+    pub peaks: Peaks,
+}
+
+/// Air speed (m/s) below which the angle of attack is not counted: it means nothing at rest
+/// relative to the air (on the pad).
+pub const MIN_AIR_SPEED_FOR_ALPHA_M_S: f64 = 1.0;
+
+/// Largest loads of a flight.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Peaks {
+    pub max_q_pa: f64,
+    pub max_q_time_s: f64,
+    pub max_alpha_deg: f64,
+    pub max_axial_accel_g: f64,
+}
+
+impl Peaks {
+    fn add(&mut self, t: f64, x: &State, f: &Forces) {
+        if f.q_pa > self.max_q_pa {
+            self.max_q_pa = f.q_pa;
+            self.max_q_time_s = t;
+        }
+        if f.air_speed_m_s > MIN_AIR_SPEED_FOR_ALPHA_M_S {
+            self.max_alpha_deg = self.max_alpha_deg.max(f.alpha_rad.to_degrees().abs());
+        }
+        self.max_axial_accel_g = self.max_axial_accel_g.max(f.axial_accel_g(x.mass_kg));
+    }
+}
+
+impl Flight {
+    pub fn last(&self) -> Option<&Record> {
+        self.records.last()
+    }
+}
+
+/// The flight's state just before a phase starts: a flight whose inputs differ only from that
+/// phase on can resume here instead of flying again from launch, with the same bits.
+#[derive(Debug, Clone)]
+pub struct Resume {
+    /// The phase about to start.
+    pub phase: usize,
+    state: RunState,
+    records: usize,
+    events: usize,
+    peaks: Peaks,
+}
+
+/// Fly the mission from launch to its end.
+pub fn fly(m: &Mission) -> Flight {
+    let mut run = Runner::new(m, false);
+    run.start_phase(0);
+    run.fly();
+    run.finish()
+}
+
+/// Fly from launch and keep a [`Resume`] point at the start of every phase after the first
+/// (`resumes[k - 1]` is phase k's).
+pub fn fly_recording(m: &Mission) -> (Flight, Vec<Resume>) {
+    let mut run = Runner::new(m, true);
+    run.start_phase(0);
+    run.fly();
+    let resumes = run.resumes.take().unwrap_or_default();
+    (run.finish(), resumes)
+}
+
+/// Fly `m` from `from`, a resume point of `nominal`: a flight of a mission identical to `m`
+/// before phase `from.phase` starts. Bit-identical to flying `m` from launch.
+pub fn fly_resumed(m: &Mission, nominal: &Flight, from: &Resume) -> Flight {
+    let mut run = Runner::new(m, false);
+    run.s = from.state.clone();
+    run.flight.records = nominal.records[..from.records].to_vec();
+    run.flight.downrange_m = nominal.downrange_m[..from.records].to_vec();
+    run.flight.events = nominal.events[..from.events].to_vec();
+    run.flight.peaks = from.peaks;
+    run.start_phase(from.phase);
+    if !m.phases[from.phase].terminate {
+        run.fly_phases();
+    }
+    run.finish()
+}
+
+/// Most rows a flight sampled at `output.interval_s` may write.
+pub const MAX_OUTPUT_ROWS: usize = 1_000_000;
+
+/// A trigger in words, for status messages.
+pub fn describe(t: &Trigger, m: &Mission) -> String {
+    match t {
+        Trigger::Time(t) => format!("time_s = {t}"),
+        Trigger::Elapsed(dt) => format!("elapsed_s = {dt}"),
+        Trigger::Burnout(k) => format!("burnout of stage '{}'", m.vehicle.stages[*k].name),
+        Trigger::Crossing {
+            quantity,
+            value,
+            direction,
+        } => format!(
+            "{} crossing {value} {}",
+            quantity.name(),
+            match direction {
+                Direction::Rising => "rising",
+                Direction::Falling => "falling",
+                Direction::Either => "in either direction",
+            }
+        ),
+    }
+}
