@@ -1,0 +1,255 @@
+//! Adaptive Dormand-Prince 5(4): Hairer's DOPRI5 coefficients, starting step and PI step
+//! control, with the 4th-order continuous extension as each step's interpolant.
+
+use super::events::EventScan;
+use super::{IntegrationError, Interp, Outcome, Run, Step, Stop, System, Vector};
+
+// Dormand & Prince 1980, coefficients from Hairer, Norsett & Wanner, Solving ODEs I, Table 5.2.
+const A21: f64 = 1.0 / 5.0;
+const A31: f64 = 3.0 / 40.0;
+const A32: f64 = 9.0 / 40.0;
+const A41: f64 = 44.0 / 45.0;
+const A42: f64 = -56.0 / 15.0;
+const A43: f64 = 32.0 / 9.0;
+const A51: f64 = 19372.0 / 6561.0;
+const A52: f64 = -25360.0 / 2187.0;
+const A53: f64 = 64448.0 / 6561.0;
+const A54: f64 = -212.0 / 729.0;
+const A61: f64 = 9017.0 / 3168.0;
+const A62: f64 = -355.0 / 33.0;
+const A63: f64 = 46732.0 / 5247.0;
+const A64: f64 = 49.0 / 176.0;
+const A65: f64 = -5103.0 / 18656.0;
+const A71: f64 = 35.0 / 384.0;
+const A73: f64 = 500.0 / 1113.0;
+const A74: f64 = 125.0 / 192.0;
+const A75: f64 = -2187.0 / 6784.0;
+const A76: f64 = 11.0 / 84.0;
+const C2: f64 = 1.0 / 5.0;
+const C3: f64 = 3.0 / 10.0;
+const C4: f64 = 4.0 / 5.0;
+const C5: f64 = 8.0 / 9.0;
+// Error weights b - b_hat, from Hairer's DOPRI5 code.
+const E1: f64 = 71.0 / 57600.0;
+const E3: f64 = -71.0 / 16695.0;
+const E4: f64 = 71.0 / 1920.0;
+const E5: f64 = -17253.0 / 339200.0;
+const E6: f64 = 22.0 / 525.0;
+const E7: f64 = -1.0 / 40.0;
+// Continuous extension, Hairer, Norsett & Wanner, Solving ODEs I, Sec. II.6, as in DOPRI5's CONTD5.
+const D1: f64 = -12715105075.0 / 11282082432.0;
+const D3: f64 = 87487479700.0 / 32700410799.0;
+const D4: f64 = -10690763975.0 / 1880347072.0;
+const D5: f64 = 701980252875.0 / 199316789632.0;
+const D6: f64 = -1453857185.0 / 822651844.0;
+const D7: f64 = 69997945.0 / 29380423.0;
+// Step control of Hairer's DOPRI5 (PI control, Hairer & Wanner, Solving ODEs II, Sec. IV.2).
+const SAFE: f64 = 0.9;
+const FAC_MIN: f64 = 0.2;
+const FAC_MAX: f64 = 10.0;
+const BETA: f64 = 0.04;
+const EXPO1: f64 = 0.2 - BETA * 0.75;
+
+#[derive(Clone, Copy)]
+pub(super) struct Tol {
+    pub(super) rel: f64,
+    pub(super) abs: f64,
+}
+
+/// A trial step: stages k1..k7 (k7 = f(t + h, x1)), the new state and the scaled error norm.
+struct Trial<X> {
+    k: [X; 7],
+    x1: X,
+    err: f64,
+}
+
+fn dopri_trial<X: Vector, S: System<X>>(
+    sys: &S,
+    t: f64,
+    x: &X,
+    k1: &X,
+    h: f64,
+    tol: Tol,
+) -> Trial<X> {
+    let k2 = sys.rhs(t + C2 * h, &x.add_scaled_sum(h, &[(A21, k1)]));
+    let k3 = sys.rhs(t + C3 * h, &x.add_scaled_sum(h, &[(A31, k1), (A32, &k2)]));
+    let k4 = sys.rhs(
+        t + C4 * h,
+        &x.add_scaled_sum(h, &[(A41, k1), (A42, &k2), (A43, &k3)]),
+    );
+    let k5 = sys.rhs(
+        t + C5 * h,
+        &x.add_scaled_sum(h, &[(A51, k1), (A52, &k2), (A53, &k3), (A54, &k4)]),
+    );
+    let x6 = x.add_scaled_sum(
+        h,
+        &[(A61, k1), (A62, &k2), (A63, &k3), (A64, &k4), (A65, &k5)],
+    );
+    let k6 = sys.rhs(t + h, &x6);
+    let x1 = x.add_scaled_sum(
+        h,
+        &[(A71, k1), (A73, &k3), (A74, &k4), (A75, &k5), (A76, &k6)],
+    );
+    let k7 = sys.rhs(t + h, &x1);
+    let e = X::zero().add_scaled_sum(
+        h,
+        &[
+            (E1, k1),
+            (E3, &k3),
+            (E4, &k4),
+            (E5, &k5),
+            (E6, &k6),
+            (E7, &k7),
+        ],
+    );
+    let sum =
+        e.scaled_sum_sq(|i| tol.abs + tol.rel * x.component(i).abs().max(x1.component(i).abs()));
+    let err = (sum / X::DIM as f64).sqrt();
+    Trial {
+        k: [*k1, k2, k3, k4, k5, k6, k7],
+        x1,
+        err,
+    }
+}
+
+/// Coefficients of the continuous extension of an accepted step.
+fn dopri_dense<X: Vector>(x0: &X, tr: &Trial<X>, h: f64) -> [X; 5] {
+    let k = &tr.k;
+    let dx = tr.x1.sub(x0);
+    let bspl = X::from_fn(|i| h * k[0].component(i) - dx.component(i));
+    let r4 = X::from_fn(|i| dx.component(i) - h * k[6].component(i) - bspl.component(i));
+    let r5 = X::zero().add_scaled_sum(
+        h,
+        &[
+            (D1, &k[0]),
+            (D3, &k[2]),
+            (D4, &k[3]),
+            (D5, &k[4]),
+            (D6, &k[5]),
+            (D7, &k[6]),
+        ],
+    );
+    [*x0, dx, bspl, r4, r5]
+}
+
+/// Evaluates the continuous extension at fraction `theta` of the step.
+pub(super) fn dopri_dense_eval<X: Vector>(r: &[X; 5], theta: f64) -> X {
+    let theta1 = 1.0 - theta;
+    let c = |j: usize, i: usize| r[j].component(i);
+    X::from_fn(|i| {
+        c(0, i) + theta * (c(1, i) + theta1 * (c(2, i) + theta * (c(3, i) + theta1 * c(4, i))))
+    })
+}
+
+// Starting step size, Hairer, Norsett & Wanner, Solving ODEs I, Sec. II.4 (DOPRI5's HINIT), order 5.
+fn initial_step<X: Vector, S: System<X>>(
+    sys: &S,
+    t: f64,
+    x: &X,
+    f0: &X,
+    tol: Tol,
+    h_max: f64,
+) -> f64 {
+    let sk = |i: usize| tol.abs + tol.rel * x.component(i).abs();
+    let dnf = f0.scaled_sum_sq(sk);
+    let dny = x.scaled_sum_sq(sk);
+    let h0 = if dnf <= 1e-10 || dny <= 1e-10 {
+        1e-6
+    } else {
+        (dny / dnf).sqrt() * 0.01
+    };
+    let h0 = h0.min(h_max);
+    let f1 = sys.rhs(t + h0, &x.add_scaled_sum(h0, &[(1.0, f0)]));
+    let der2 = f1.sub(f0).scaled_sum_sq(sk).sqrt() / h0;
+    let der12 = der2.max(dnf.sqrt());
+    let h1 = if der12 <= 1e-15 {
+        (h0 * 1e-3).max(1e-6)
+    } else {
+        (0.01 / der12).powf(0.2)
+    };
+    (100.0 * h0).min(h1).min(h_max)
+}
+
+pub(super) fn dopri<X: Vector, S: System<X>>(
+    sys: &S,
+    tol: Tol,
+    h_max: f64,
+    run: Run<'_, X>,
+    scan: &mut EventScan<'_, '_, X>,
+    on_step: &mut dyn FnMut(&Step<X>),
+) -> Result<Outcome<X>, IntegrationError<X>> {
+    let (mut t, mut x) = (run.t0, *run.x0);
+    let mut k1 = sys.rhs(t, &x);
+    if !k1.all_finite() {
+        return Err(IntegrationError::NonFinite { t, x });
+    }
+    let mut h = initial_step(sys, t, &x, &k1, tol, h_max.min(run.t_end - t));
+    let (mut steps, mut fac_old, mut rejected) = (0, 1e-4_f64, false);
+    loop {
+        if steps == run.max_steps {
+            return Err(IntegrationError::MaxSteps { t, x, steps });
+        }
+        if 0.1 * h <= t.abs() * f64::EPSILON {
+            return Err(IntegrationError::StepSizeTooSmall { t, h, x });
+        }
+        // Hairer's rule: stretch by up to 1% to land on t_end rather than leave a sliver.
+        let last = t + 1.01 * h >= run.t_end && run.t_end - t <= h_max;
+        if last {
+            h = run.t_end - t;
+        }
+        let trial = dopri_trial(sys, t, &x, &k1, h, tol);
+        let non_finite = || IntegrationError::NonFinite { t, x };
+        if !trial.x1.all_finite() || !trial.k[6].all_finite() || !trial.err.is_finite() {
+            return Err(non_finite());
+        }
+        let fac11 = trial.err.powf(EXPO1);
+        if trial.err > 1.0 {
+            h /= (1.0 / FAC_MIN).min(fac11 / SAFE);
+            rejected = true;
+            continue;
+        }
+        let t1 = if last { run.t_end } else { t + h };
+        let interp = Interp::Dopri {
+            h,
+            r: dopri_dense(&x, &trial, h),
+        };
+        let step = Step {
+            t0: t,
+            x0: x,
+            t1,
+            x1: trial.x1,
+            interp,
+        };
+        steps += 1;
+        if let Some((index, te)) = scan
+            .scan(t, t1, &trial.x1, |s| step.state_at(s))
+            .map_err(|_| non_finite())?
+        {
+            let xe = step.state_at(te);
+            on_step(&Step {
+                t1: te,
+                x1: xe,
+                ..step
+            });
+            return Ok(Outcome {
+                t: te,
+                x: xe,
+                stop: Stop::Event { index },
+                steps,
+            });
+        }
+        on_step(&step);
+        if last {
+            return Ok(Outcome {
+                t: t1,
+                x: trial.x1,
+                stop: Stop::EndTime,
+                steps,
+            });
+        }
+        let fac = (fac11 / fac_old.powf(BETA) / SAFE).clamp(1.0 / FAC_MAX, 1.0 / FAC_MIN);
+        let h_new = (h / fac).min(h_max);
+        h = if rejected { h_new.min(h) } else { h_new };
+        (t, x, k1, fac_old, rejected) = (t1, trial.x1, trial.k[6], trial.err.max(1e-4), false);
+    }
+}
