@@ -96,7 +96,8 @@ fn bench_rhs(c: &mut Criterion) {
 
 fn bench_gradient(c: &mut Criterion) {
     let p = load("minotaur_v_mto.toml");
-    let s = Shooting::new(&p.mission, p.formulation.as_ref().expect("[optimize]")).expect("shooting");
+    let s =
+        Shooting::new(&p.mission, p.formulation.as_ref().expect("[optimize]")).expect("shooting");
     let y = s.scale(&s.initial());
     let base = Nlp::evaluate(&s, &y).expect("base evaluation");
     let (lo, hi) = Nlp::bounds(&s);

@@ -130,7 +130,10 @@ impl Law {
             ],
             Law::AlphaTable {
                 knots_s, alpha_deg, ..
-            } => vec![("time_s", knots_s.clone()), ("alpha_deg", alpha_deg.clone())],
+            } => vec![
+                ("time_s", knots_s.clone()),
+                ("alpha_deg", alpha_deg.clone()),
+            ],
             Law::LinearTangent {
                 pitch0_deg,
                 tan_rate_per_s,
@@ -160,16 +163,33 @@ impl Law {
         }
         match (self, key) {
             (Law::PitchOver { angle_deg, .. }, "angle_deg") => scalar(angle_deg, index),
-            (Law::PitchOver { rate: PitchRate::DurationS(d), .. }, "duration_s") => scalar(d, index),
-            (Law::PitchOver { rate: PitchRate::DegPerS(r), .. }, "rate_deg_s") => scalar(r, index),
+            (
+                Law::PitchOver {
+                    rate: PitchRate::DurationS(d),
+                    ..
+                },
+                "duration_s",
+            ) => scalar(d, index),
+            (
+                Law::PitchOver {
+                    rate: PitchRate::DegPerS(r),
+                    ..
+                },
+                "rate_deg_s",
+            ) => scalar(r, index),
             (Law::PitchTable { pitch_deg, .. }, "pitch_deg") => pitch_deg.get_mut(index),
-            (Law::PitchTable { variable, knots, .. }, k) if k == table_key(*variable) => {
-                knots.get_mut(index)
-            }
+            (
+                Law::PitchTable {
+                    variable, knots, ..
+                },
+                k,
+            ) if k == table_key(*variable) => knots.get_mut(index),
             (Law::AlphaTable { alpha_deg, .. }, "alpha_deg") => alpha_deg.get_mut(index),
             (Law::AlphaTable { knots_s, .. }, "time_s") => knots_s.get_mut(index),
             (Law::LinearTangent { pitch0_deg, .. }, "pitch0_deg") => scalar(pitch0_deg, index),
-            (Law::LinearTangent { tan_rate_per_s, .. }, "tan_rate_per_s") => scalar(tan_rate_per_s, index),
+            (Law::LinearTangent { tan_rate_per_s, .. }, "tan_rate_per_s") => {
+                scalar(tan_rate_per_s, index)
+            }
             (Law::BilinearTangent { a, .. }, "a") => scalar(a, index),
             (Law::BilinearTangent { b_per_s, .. }, "b_per_s") => scalar(b_per_s, index),
             (Law::BilinearTangent { c, .. }, "c") => scalar(c, index),
@@ -193,17 +213,32 @@ pub fn table_key(v: TableVariable) -> &'static str {
 #[derive(Debug, Clone, PartialEq)]
 pub enum Target {
     PayloadMass,
-    DryMass { stage: usize },
-    PropellantMass { stage: usize },
+    DryMass {
+        stage: usize,
+    },
+    PropellantMass {
+        stage: usize,
+    },
     /// Constant vacuum thrust of a stage's engine.
-    ThrustVac { stage: usize },
+    ThrustVac {
+        stage: usize,
+    },
     /// Constant vacuum Isp of a stage's engine.
-    IspVac { stage: usize },
-    JettisonMass { index: usize },
+    IspVac {
+        stage: usize,
+    },
+    JettisonMass {
+        index: usize,
+    },
     /// The value of a phase's start condition (time, elapsed time or crossing value).
-    StartValue { phase: usize },
+    StartValue {
+        phase: usize,
+    },
     /// A throttle setting a phase applies (`entry` indexes the phase's throttle actions).
-    Throttle { phase: usize, entry: usize },
+    Throttle {
+        phase: usize,
+        entry: usize,
+    },
     /// A parameter of the designed steering law `law` (an index into [`Design::laws`]).
     LawParam {
         law: usize,
@@ -420,7 +455,9 @@ impl Start {
                 Target::StartValue { phase } => match &mut m.phases[phase].start {
                     Trigger::Time(t) | Trigger::Elapsed(t) => *t = xi,
                     Trigger::Crossing { value, .. } => *value = xi,
-                    Trigger::Burnout(_) => return Err(format!("{}: a burnout has no value", v.name)),
+                    Trigger::Burnout(_) => {
+                        return Err(format!("{}: a burnout has no value", v.name))
+                    }
                 },
                 Target::Throttle { phase, entry } => m.phases[phase].actions.throttle[entry].1 = xi,
                 Target::LawParam { .. } => continue,

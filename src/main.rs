@@ -206,7 +206,10 @@ fn optimize(
         Err(code) => return code,
     };
     if problem.formulation.is_none() {
-        let e = problem.error_at("optimize", "the problem has no [optimize] section to optimize");
+        let e = problem.error_at(
+            "optimize",
+            "the problem has no [optimize] section to optimize",
+        );
         eprintln!("error: {e}");
         return ExitCode::from(2);
     }

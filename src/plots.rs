@@ -387,7 +387,13 @@ fn try_render(chart: &Chart) -> Result<String, String> {
         root.fill(&WHITE).map_err(|e| e.to_string())?;
         // Limits far off the data's scale are left out of the range (and not drawn), so that a
         // huge limit cannot make the axis, its ticks or the drawing unbounded.
-        let data = || chart.points.iter().map(|p| p.1).chain(chart.markers.iter().map(|m| m.1));
+        let data = || {
+            chart
+                .points
+                .iter()
+                .map(|p| p.1)
+                .chain(chart.markers.iter().map(|m| m.1))
+        };
         let (d0, d1) = range(data(), false);
         let reach = 2.0 * (d1 - d0).max(d0.abs()).max(d1.abs());
         let near = |v: f64| (v - d0).abs() <= reach || (v - d1).abs() <= reach;

@@ -133,7 +133,12 @@ fn checkpoint_key(problem: &Problem, start: Option<&[f64]>) -> u64 {
 
 /// The starting design does not fly: write what it flew (summary with the failure, trajectory,
 /// plots) and say why.
-fn start_failed(problem: &Problem, dir: &Path, start: Option<Vec<f64>>, e: OptimizeError) -> RunError {
+fn start_failed(
+    problem: &Problem,
+    dir: &Path,
+    start: Option<Vec<f64>>,
+    e: OptimizeError,
+) -> RunError {
     let message = e.to_string();
     let Some(f) = &problem.formulation else {
         return e.into();

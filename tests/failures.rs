@@ -24,14 +24,26 @@ fn pad(thrust: f64, ignite: bool) -> String {
 fn run(
     text: &str,
     cmd: &str,
-) -> (Option<i32>, String, serde_json::Value, std::path::PathBuf, tempfile::TempDir) {
+) -> (
+    Option<i32>,
+    String,
+    serde_json::Value,
+    std::path::PathBuf,
+    tempfile::TempDir,
+) {
     let dir = tempfile::tempdir().unwrap();
     let tmp = dir.path();
     let file = tmp.join("p.toml");
     std::fs::write(&file, text).unwrap();
     let out = tmp.join("out");
     let o = Command::new(env!("CARGO_BIN_EXE_ascent"))
-        .args([cmd, file.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"])
+        .args([
+            cmd,
+            file.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+        ])
         .output()
         .unwrap();
     let stderr = String::from_utf8_lossy(&o.stderr).into_owned();
@@ -61,7 +73,10 @@ fn assert_failed(text: &str, status: &str) -> serde_json::Value {
 fn thrust_below_weight_never_lifts_off() {
     // 5 kN against 1,500 kg x 9.8 m/s^2 = 14.7 kN.
     let s = assert_failed(&pad(5000.0, true), "no_liftoff");
-    assert!(s["reason"].as_str().unwrap().contains("does not lift"), "{s}");
+    assert!(
+        s["reason"].as_str().unwrap().contains("does not lift"),
+        "{s}"
+    );
     assert_eq!(s["final"]["time_s"], 0.0);
 }
 
@@ -103,14 +118,23 @@ fn a_coast_waits_at_most_about_one_orbital_period() {
     let s = assert_failed(&coast(""), "event_unreachable");
     let period = 2.0 * std::f64::consts::PI * (7.0e6_f64.powi(3) / 3.986004418e14).sqrt();
     let t = s["final"]["time_s"].as_f64().unwrap();
-    assert!((t - 1.05 * period).abs() < 1e-6 * period, "stopped at {t} s, period {period} s");
+    assert!(
+        (t - 1.05 * period).abs() < 1e-6 * period,
+        "stopped at {t} s, period {period} s"
+    );
 }
 
 #[test]
 fn a_phase_stops_at_its_max_duration() {
     let s = assert_failed(&coast("max_duration_s = 100.0\n"), "time_limit");
     assert_eq!(s["final"]["time_s"], 100.0);
-    assert!(s["reason"].as_str().unwrap().contains("max_duration_s of 100 s"), "{s}");
+    assert!(
+        s["reason"]
+            .as_str()
+            .unwrap()
+            .contains("max_duration_s of 100 s"),
+        "{s}"
+    );
 }
 
 #[test]
@@ -118,7 +142,10 @@ fn an_orbit_start_inside_the_earth_is_bad_input() {
     let text = coast("").replace("semi_major_axis_m = 7.0e6", "semi_major_axis_m = 6.0e6");
     let (code, err, _, out, _dir) = run(&text, "simulate");
     assert_eq!(code, Some(2), "{err}");
-    assert!(err.contains("key `launch.semi_major_axis_m`") && err.contains("inside the earth"), "{err}");
+    assert!(
+        err.contains("key `launch.semi_major_axis_m`") && err.contains("inside the earth"),
+        "{err}"
+    );
     assert!(!out.exists());
 }
 
@@ -140,23 +167,42 @@ fn an_optimization_whose_start_does_not_fly_writes_that_flight() {
 fn a_checkpoint_of_another_version_of_the_problem_is_refused() {
     // A checkpoint left by a run of the same file with a different apogee target (saved with
     // another key) must not be resumed as if it were this problem's.
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/leo_meo_two_burn.toml");
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/leo_meo_two_burn.toml");
     let text = std::fs::read_to_string(&path).unwrap();
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
-    let edited = ascent::problem::parse(&text.replace("max_iterations = 100", "max_iterations = 1"), "cut.toml")
-        .unwrap();
+    let edited = ascent::problem::parse(
+        &text.replace("max_iterations = 100", "max_iterations = 1"),
+        "cut.toml",
+    )
+    .unwrap();
     let options = ascent::optimizer::Options {
         checkpoint_dir: Some(&out.join("checkpoint")),
         checkpoint_key: 1,
         ..Default::default()
     };
-    ascent::optimizer::optimize(&edited.mission, edited.formulation.as_ref().unwrap(), options).unwrap();
-    assert!(out.join("checkpoint").read_dir().unwrap().next().is_some(), "a checkpoint is left");
+    ascent::optimizer::optimize(
+        &edited.mission,
+        edited.formulation.as_ref().unwrap(),
+        options,
+    )
+    .unwrap();
+    assert!(
+        out.join("checkpoint").read_dir().unwrap().next().is_some(),
+        "a checkpoint is left"
+    );
     let file = dir.path().join("p.toml");
     std::fs::write(&file, &text).unwrap();
     let o = Command::new(env!("CARGO_BIN_EXE_ascent"))
-        .args(["optimize", file.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet", "--checkpoint"])
+        .args([
+            "optimize",
+            file.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+            "--checkpoint",
+        ])
         .output()
         .unwrap();
     let err = String::from_utf8_lossy(&o.stderr);

@@ -104,7 +104,11 @@ fn optimize_from(
         checkpoint_dir,
         ..Default::default()
     };
-    optimizer::optimize(&p.mission, p.formulation.as_ref().expect("[optimize]"), options)
+    optimizer::optimize(
+        &p.mission,
+        p.formulation.as_ref().expect("[optimize]"),
+        options,
+    )
 }
 
 fn problem(name: &str) -> problem::Problem {
@@ -117,8 +121,8 @@ fn problem(name: &str) -> problem::Problem {
 #[test]
 fn flat_earth_pitch_table_optimum_is_the_linear_tangent_law() {
     let (a, b, tf) = indirect_solution();
-    let opt = optimize_from(&problem("flat_earth_linear_tangent.toml"), None)
-        .expect("optimizer runs");
+    let opt =
+        optimize_from(&problem("flat_earth_linear_tangent.toml"), None).expect("optimizer runs");
     assert_eq!(
         opt.result.status,
         SqpStatus::Converged,
@@ -246,8 +250,16 @@ fn minotaur_payload_optimum_meets_every_constraint_and_reflies_from_its_written_
     // The numbers behind the status: the file's tolerances, 1e-6 on the scaled KKT residual and
     // on the scaled violation.
     let tol = 1e-6;
-    assert!(opt.result.kkt_optimality <= tol, "KKT {}", opt.result.kkt_optimality);
-    assert!(opt.result.complementarity <= tol, "{}", opt.result.complementarity);
+    assert!(
+        opt.result.kkt_optimality <= tol,
+        "KKT {}",
+        opt.result.kkt_optimality
+    );
+    assert!(
+        opt.result.complementarity <= tol,
+        "{}",
+        opt.result.complementarity
+    );
     assert!(
         opt.result.eq.iter().all(|c| c.abs() <= tol),
         "terminal miss {:?}",
@@ -302,11 +314,18 @@ fn minotaur_payload_optimum_meets_every_constraint_and_reflies_from_its_written_
         assert!(q <= 82.0e3, "q {q} Pa at t = {}", r.point.t);
         let s = ((q / 5.0e3 - 0.8) / 0.4).clamp(0.0, 1.0);
         let w = s * s * (3.0 - 2.0 * s);
-        assert!(w * (alpha - 8.0) - (1.0 - w) <= 1e-9, "alpha {alpha} deg at q {q} Pa");
+        assert!(
+            w * (alpha - 8.0) - (1.0 - w) <= 1e-9,
+            "alpha {alpha} deg at q {q} Pa"
+        );
     }
     // The smooth aggregate of the limits costs little: the optimum under the per-phase maxima
     // (the earlier formulation, which stalled at KKT 6e-2) was 402.215 kg.
-    assert!(opt.design[0] > 402.215 - 0.1, "payload {} kg", opt.design[0]);
+    assert!(
+        opt.design[0] > 402.215 - 0.1,
+        "payload {} kg",
+        opt.design[0]
+    );
     // Seed 000 (line 2152) expects "400+ kg" to this orbit from the real vehicle; our motor data
     // are partly estimated (see the file), so only the class is checked: 300 to 600 kg.
     assert!(

@@ -13,16 +13,29 @@ use ascent::problem;
 use std::path::Path;
 
 fn text(name: &str) -> String {
-    std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("problems").join(name))
-        .unwrap()
+    std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("problems")
+            .join(name),
+    )
+    .unwrap()
 }
 
 /// Optimize `text`; the design and the final mass.
 fn optimum(text: &str) -> (Vec<f64>, f64) {
     let p = problem::parse(text, "variant.toml").expect("variant loads");
-    let opt = optimizer::optimize(&p.mission, p.formulation.as_ref().unwrap(), Default::default())
-        .expect("optimizer runs");
-    assert_eq!(opt.result.status, SqpStatus::Converged, "{}", opt.result.message);
+    let opt = optimizer::optimize(
+        &p.mission,
+        p.formulation.as_ref().unwrap(),
+        Default::default(),
+    )
+    .expect("optimizer runs");
+    assert_eq!(
+        opt.result.status,
+        SqpStatus::Converged,
+        "{}",
+        opt.result.message
+    );
     (opt.design, opt.flight.last().unwrap().point.x.mass_kg)
 }
 
@@ -70,10 +83,22 @@ fn delta_iii_final_mass_follows_the_rocket_equation() {
     let g = |t: f64, mdot: f64, ms: f64, dt: f64| (t / mdot, ms, ms - mdot * dt);
     let (s6, s3, s1) = (102_060.0 / 75.2, 51_030.0 / 75.2, 95_550.0 / 261.0);
     let p1 = g(6.0 * 628_500.0 + 1_083_100.0, s6 + s1, 301_454.0, 75.2);
-    let p2 = g(3.0 * 628_500.0 + 1_083_100.0, s3 + s1, p1.2 - 13_680.0, 75.2);
+    let p2 = g(
+        3.0 * 628_500.0 + 1_083_100.0,
+        s3 + s1,
+        p1.2 - 13_680.0,
+        75.2,
+    );
     let p3 = g(1_083_100.0, s1, p2.2 - 6_840.0, 110.6);
-    assert!((p3.2 - 8_830.0 - m0).abs() < 1e-6, "stage 2 ignites at {} kg", p3.2 - 8_830.0);
-    let lost_per_kg: f64 = [p1, p2, p3].iter().map(|(c, ms, me)| c * (1.0 / ms - 1.0 / me)).sum();
+    assert!(
+        (p3.2 - 8_830.0 - m0).abs() < 1e-6,
+        "stage 2 ignites at {} kg",
+        p3.2 - 8_830.0
+    );
+    let lost_per_kg: f64 = [p1, p2, p3]
+        .iter()
+        .map(|(c, ms, me)| c * (1.0 / ms - 1.0 / me))
+        .sum();
     let c2 = 110_094.0 / (16_820.0 / 700.0);
     let mut per_kg = Vec::new();
     for frac in [-0.005, -0.0025, 0.0015, 0.003, 0.005] {

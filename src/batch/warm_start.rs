@@ -37,7 +37,10 @@ pub(super) fn warm_start(
         .and_then(|o| o.get("design"))
         .and_then(|d| d.as_object())
         .ok_or("the earlier summary has no optimization.design")?;
-    let f = p.formulation.as_ref().ok_or("the problem has no [optimize] section")?;
+    let f = p
+        .formulation
+        .as_ref()
+        .ok_or("the problem has no [optimize] section")?;
     let names: Vec<&str> = f.design.variables.iter().map(|v| v.name.as_str()).collect();
     if names.len() != design.len() || names.iter().any(|n| !design.contains_key(*n)) {
         return Err("the design variables differ".into());
@@ -51,7 +54,10 @@ pub(super) fn warm_start(
                 .ok_or(format!("design value {n} is not a number"))
         })
         .collect::<Result<_, _>>()?;
-    let applied = names.iter().map(|n| n.to_string()).zip(x.iter().copied()).collect();
+    let applied = names
+        .iter()
+        .map(|n| n.to_string())
+        .zip(x.iter().copied())
+        .collect();
     Ok((x, applied))
 }
-

@@ -16,7 +16,6 @@ pub(crate) fn invalid(key: impl Into<String>, message: impl Into<String>) -> Inv
     }
 }
 
-
 pub(crate) fn finite(key: &str, v: f64) -> Result<f64, Invalid> {
     if v.is_finite() {
         Ok(v)
@@ -72,4 +71,3 @@ pub(crate) fn table(key_x: &str, key_y: &str, x: &[f64], y: &[f64]) -> Result<Ta
         e => invalid(key_x, e.to_string()),
     })
 }
-

@@ -1,8 +1,8 @@
 //! Placing errors: a message about a key becomes `FILE:LINE:COLUMN: key `K`: message`.
 
 use super::checks::Invalid;
-use super::vehicle::CoefTable;
 use super::keypath::KeyPath;
+use super::vehicle::CoefTable;
 use serde::Deserialize;
 use std::ops::Range;
 
@@ -196,17 +196,19 @@ pub(crate) fn span_of(source: &str, key: &str) -> Option<Range<usize>> {
 
 /// A validation error placed in the source.
 pub(crate) fn place(source: &str, file: &str, inv: Invalid) -> ProblemError {
-    located(source, file, span_of(source, &inv.key), Some(inv.key), inv.message)
+    located(
+        source,
+        file,
+        span_of(source, &inv.key),
+        Some(inv.key),
+        inv.message,
+    )
 }
 
 /// The dotted key at a byte offset: the innermost key or value whose span contains it, with that
 /// span. Header tables (`[a.b]`, `[[a]]`) span only their header line, so every node is searched.
 /// With `child`, that key inside the found table is returned instead (it names an unknown key).
-fn key_at(
-    source: &str,
-    offset: usize,
-    child: Option<&str>,
-) -> Option<(String, Range<usize>)> {
+fn key_at(source: &str, offset: usize, child: Option<&str>) -> Option<(String, Range<usize>)> {
     use toml::de::{DeTable, DeValue};
     type Span = Range<usize>;
     fn walk(v: &DeValue, path: &str, out: &mut Vec<(String, Span, Span)>) {
@@ -250,4 +252,3 @@ fn key_at(
     }
     Some((key, span))
 }
-

@@ -145,7 +145,10 @@ mod tests {
                 Part::Index(3)
             ]
         );
-        assert_eq!(p, KeyPath::parse("phases.kick.steering.pitch_deg[3]").unwrap());
+        assert_eq!(
+            p,
+            KeyPath::parse("phases.kick.steering.pitch_deg[3]").unwrap()
+        );
         assert_eq!(p.to_string(), "phases.kick.steering.pitch_deg[3]");
         for bad in ["", ".a", "a..b", "a[", "a[]", "a[1", "[1]"] {
             assert!(KeyPath::parse(bad).is_none(), "{bad:?}");
@@ -168,9 +171,15 @@ mod tests {
     #[test]
     fn spans_point_at_the_value() {
         let src = "[[phases]]\nname = \"a\"\n[[phases]]\nname = \"kick\"\nangle_deg = 3.0\n";
-        let s = KeyPath::parse("phases.kick.angle_deg").unwrap().span(src).unwrap();
+        let s = KeyPath::parse("phases.kick.angle_deg")
+            .unwrap()
+            .span(src)
+            .unwrap();
         assert_eq!(&src[s], "3.0");
-        let s = KeyPath::parse("phases[1].angle_deg").unwrap().span(src).unwrap();
+        let s = KeyPath::parse("phases[1].angle_deg")
+            .unwrap()
+            .span(src)
+            .unwrap();
         assert_eq!(&src[s], "3.0");
     }
 }

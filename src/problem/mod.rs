@@ -33,7 +33,7 @@ pub use vehicle::{
     VehicleConfig,
 };
 
-use crate::design::Law;
+use crate::design::DesignedLaw;
 use crate::dynamics::Environment;
 use crate::mission::Mission;
 use crate::optimizer::formulation::Formulation;
@@ -131,8 +131,8 @@ pub fn parse(source: &str, file: &str) -> Result<Problem, ProblemError> {
 
 impl ProblemConfig {
     /// Validate and convert to SI radians: the mission, and the phases' laws that have
-    /// parameters `(phase, law, values left out)`.
-    pub fn build(&self) -> Result<(Mission, Vec<(usize, Law, bool)>), Invalid> {
+    /// parameters (for the design).
+    pub fn build(&self) -> Result<(Mission, Vec<DesignedLaw>), Invalid> {
         if self.name.trim().is_empty() {
             return Err(invalid("name", "must not be empty"));
         }

@@ -4,7 +4,7 @@
 use super::checks::{finite, invalid, positive, Invalid};
 use super::keypath::{KeyPath, Part};
 use super::ProblemConfig;
-use crate::design::{Design, DesignedLaw, Law, Target, Variable};
+use crate::design::{Design, DesignedLaw, Target, Variable};
 use crate::mission::{Mission, Trigger};
 use crate::optimizer::fd::FdKind;
 use crate::optimizer::formulation::{
@@ -102,9 +102,9 @@ pub struct OptimizerSettingsConfig {
     pub fd_step: Option<f64>,
 }
 
-
 /// The designable keys, for messages about a path that is not one.
-const DESIGNABLE: &str = "vehicle.payload_mass_kg, vehicle.stages.<stage>.{dry_mass_kg, propellant_mass_kg, \
+const DESIGNABLE: &str =
+    "vehicle.payload_mass_kg, vehicle.stages.<stage>.{dry_mass_kg, propellant_mass_kg, \
 thrust_vac_n, isp_vac_s}, vehicle.jettison.<mass>.mass_kg, phases.<phase>.start.<its value key>, \
 phases.<phase>.throttle.<stage>, phases.<phase>.steering.<parameter of its law>";
 
@@ -120,18 +120,16 @@ fn quantity(key: &str, name: &str) -> Result<Quantity, Invalid> {
     Quantity::from_name(name).ok_or_else(|| {
         invalid(
             key,
-            format!("unknown quantity '{name}'; the quantities are: {}", quantity_names()),
+            format!(
+                "unknown quantity '{name}'; the quantities are: {}",
+                quantity_names()
+            ),
         )
     })
 }
 
 /// An element of a table selected by index or by `name`.
-fn select(
-    sel: &Part,
-    names: &[&str],
-    what: &str,
-    key: &str,
-) -> Result<usize, Invalid> {
+fn select(sel: &Part, names: &[&str], what: &str, key: &str) -> Result<usize, Invalid> {
     let found = match sel {
         Part::Index(i) => (*i < names.len()).then_some(*i),
         Part::Key(k) => names.iter().position(|n| n == k),
@@ -152,7 +150,9 @@ fn select(
 pub(crate) fn designed_field(cfg: &ProblemConfig, path: &str) -> Option<(usize, String)> {
     let p = KeyPath::parse(path)?;
     match p.parts() {
-        [Part::Key(ph), sel, Part::Key(st), Part::Key(field), ..] if ph == "phases" && st == "steering" => {
+        [Part::Key(ph), sel, Part::Key(st), Part::Key(field), ..]
+            if ph == "phases" && st == "steering" =>
+        {
             let names: Vec<&str> = cfg.phases.iter().map(|p| p.name.as_str()).collect();
             let k = select(sel, &names, "phase", "").ok()?;
             Some((k, field.clone()))
@@ -183,23 +183,32 @@ fn scalar(target: Target, key: String, value: f64, first_phase: usize) -> Resolv
 
 /// Table-valued steering parameters (a vector variable); the others are scalars.
 fn is_table_param(key: &str) -> bool {
-    matches!(key, "pitch_deg" | "alpha_deg" | "time_s" | "altitude_m" | "speed_m_s")
+    matches!(
+        key,
+        "pitch_deg" | "alpha_deg" | "time_s" | "altitude_m" | "speed_m_s"
+    )
 }
 
 fn resolve(
     cfg: &ProblemConfig,
     m: &Mission,
-    laws: &[(usize, Law, bool)],
+    laws: &[DesignedLaw],
     designed: &mut Vec<DesignedLaw>,
     path: &str,
     key: &str,
 ) -> Result<Resolved, Invalid> {
-    let p = KeyPath::parse(path)
-        .ok_or_else(|| invalid(key, format!("'{path}' is not a key path (e.g. phases.kick.steering.angle_deg)")))?;
+    let p = KeyPath::parse(path).ok_or_else(|| {
+        invalid(
+            key,
+            format!("'{path}' is not a key path (e.g. phases.kick.steering.angle_deg)"),
+        )
+    })?;
     let not_designable = || {
         invalid(
             key,
-            format!("'{path}' is not a number the optimizer can set; designable keys: {DESIGNABLE}"),
+            format!(
+                "'{path}' is not a number the optimizer can set; designable keys: {DESIGNABLE}"
+            ),
         )
     };
     let stage_names: Vec<&str> = m.vehicle.stages.iter().map(|s| s.name.as_str()).collect();
@@ -216,18 +225,30 @@ fn resolve(
             let sc = &cfg.vehicle.stages[s];
             let (target, value) = match f.as_str() {
                 "dry_mass_kg" => (Target::DryMass { stage: s }, sc.dry_mass_kg),
-                "propellant_mass_kg" => (Target::PropellantMass { stage: s }, sc.propellant_mass_kg),
+                "propellant_mass_kg" => {
+                    (Target::PropellantMass { stage: s }, sc.propellant_mass_kg)
+                }
                 "thrust_vac_n" if sc.thrust_profile.is_none() => (
                     Target::ThrustVac { stage: s },
                     sc.thrust_vac_n.ok_or_else(not_designable)?,
                 ),
-                "isp_vac_s" => (Target::IspVac { stage: s }, sc.isp_vac_s.ok_or_else(not_designable)?),
+                "isp_vac_s" => (
+                    Target::IspVac { stage: s },
+                    sc.isp_vac_s.ok_or_else(not_designable)?,
+                ),
                 _ => return Err(not_designable()),
             };
             Ok(scalar(target, format!("vehicle.stages[{s}].{f}"), value, 0))
         }
-        [Part::Key(v), Part::Key(j), sel, Part::Key(f)] if v == "vehicle" && j == "jettison" && f == "mass_kg" => {
-            let names: Vec<&str> = m.vehicle.jettisonables.iter().map(|j| j.name.as_str()).collect();
+        [Part::Key(v), Part::Key(j), sel, Part::Key(f)]
+            if v == "vehicle" && j == "jettison" && f == "mass_kg" =>
+        {
+            let names: Vec<&str> = m
+                .vehicle
+                .jettisonables
+                .iter()
+                .map(|j| j.name.as_str())
+                .collect();
             let i = select(sel, &names, "jettison mass", key)?;
             Ok(scalar(
                 Target::JettisonMass { index: i },
@@ -252,7 +273,10 @@ fn resolve(
                 return Err(invalid(
                     key,
                     if value_key.is_empty() {
-                        format!("phase '{}' starts on an event without a value to design", phase_names[k])
+                        format!(
+                            "phase '{}' starts on an event without a value to design",
+                            phase_names[k]
+                        )
                     } else {
                         format!("phase '{}' starts on `{value_key}`; design `phases.{}.start.{value_key}`", phase_names[k], phase_names[k])
                     },
@@ -270,7 +294,9 @@ fn resolve(
                 k.saturating_sub(1),
             ))
         }
-        [Part::Key(ph), sel, Part::Key(t), Part::Key(stage)] if ph == "phases" && t == "throttle" => {
+        [Part::Key(ph), sel, Part::Key(t), Part::Key(stage)]
+            if ph == "phases" && t == "throttle" =>
+        {
             let k = select(sel, &phase_names, "phase", key)?;
             let s = select(&Part::Key(stage.clone()), &stage_names, "stage", key)?;
             let entry = m.phases[k]
@@ -279,7 +305,13 @@ fn resolve(
                 .iter()
                 .position(|(st, _)| *st == s)
                 .ok_or_else(|| {
-                    invalid(key, format!("phase '{}' sets no throttle for stage '{stage}'", phase_names[k]))
+                    invalid(
+                        key,
+                        format!(
+                            "phase '{}' sets no throttle for stage '{stage}'",
+                            phase_names[k]
+                        ),
+                    )
                 })?;
             Ok(scalar(
                 Target::Throttle { phase: k, entry },
@@ -288,12 +320,22 @@ fn resolve(
                 k,
             ))
         }
-        [Part::Key(ph), sel, Part::Key(s), Part::Key(f), rest @ ..] if ph == "phases" && s == "steering" => {
+        [Part::Key(ph), sel, Part::Key(s), Part::Key(f), rest @ ..]
+            if ph == "phases" && s == "steering" =>
+        {
             let k = select(sel, &phase_names, "phase", key)?;
-            let Some((_, law, law_left_out)) = laws.iter().find(|(phase, ..)| *phase == k) else {
+            let Some(DesignedLaw {
+                law,
+                values_left_out: law_left_out,
+                ..
+            }) = laws.iter().find(|l| l.phase == k)
+            else {
                 return Err(invalid(
                     key,
-                    format!("phase '{}' has no steering law with parameters to design", phase_names[k]),
+                    format!(
+                        "phase '{}' has no steering law with parameters to design",
+                        phase_names[k]
+                    ),
                 ));
             };
             let params = law.params();
@@ -305,7 +347,11 @@ fn resolve(
                 ));
             };
             let left_out = *law_left_out && matches!(*pkey, "pitch_deg" | "alpha_deg");
-            let len = if left_out { law.params()[0].1.len() } else { values.len() };
+            let len = if left_out {
+                law.params()[0].1.len()
+            } else {
+                values.len()
+            };
             let elements: Vec<usize> = match rest {
                 [] if is_table_param(pkey) => (0..len).collect(),
                 [] => vec![0],
@@ -339,12 +385,22 @@ fn resolve(
             Ok(Resolved {
                 targets: elements
                     .iter()
-                    .map(|&j| Target::LawParam { law: law_index, key: pkey, index: j })
+                    .map(|&j| Target::LawParam {
+                        law: law_index,
+                        key: pkey,
+                        index: j,
+                    })
                     .collect(),
                 keys: elements.iter().map(|&j| element_key(j)).collect(),
                 values: elements
                     .iter()
-                    .map(|&j| if left_out { None } else { values.get(j).copied() })
+                    .map(|&j| {
+                        if left_out {
+                            None
+                        } else {
+                            values.get(j).copied()
+                        }
+                    })
                     .collect(),
                 table: table && rest.is_empty(),
                 first_phase: k,
@@ -356,17 +412,24 @@ fn resolve(
 
 impl OptimizeConfig {
     /// Resolve and validate against the built mission; `laws` are the phases' laws with
-    /// parameters, `(phase, law, values left out)`.
+    /// parameters.
     pub(crate) fn build(
         &self,
         cfg: &ProblemConfig,
         m: &Mission,
-        laws: &[(usize, Law, bool)],
+        laws: &[DesignedLaw],
     ) -> Result<Formulation, Invalid> {
         let mut design = Design::default();
         for (i, v) in self.variables.iter().enumerate() {
             let key = format!("optimize.variables[{i}]");
-            let r = resolve(cfg, m, laws, &mut design.laws, &v.path, &format!("{key}.path"))?;
+            let r = resolve(
+                cfg,
+                m,
+                laws,
+                &mut design.laws,
+                &v.path,
+                &format!("{key}.path"),
+            )?;
             for (j, ((target, file_key), value)) in
                 r.targets.into_iter().zip(r.keys).zip(r.values).enumerate()
             {
@@ -376,7 +439,10 @@ impl OptimizeConfig {
                         PerElement::Each(_) => format!("{key}.{what}[{j}]"),
                     };
                     let x = p.get(j).ok_or_else(|| {
-                        invalid(format!("{key}.{what}"), format!("has no entry for element {j}"))
+                        invalid(
+                            format!("{key}.{what}"),
+                            format!("has no entry for element {j}"),
+                        )
                     })?;
                     finite(&k, x)
                 };
@@ -423,7 +489,10 @@ impl OptimizeConfig {
             }
         }
         if design.variables.is_empty() {
-            return Err(invalid("optimize.variables", "at least one design variable is needed"));
+            return Err(invalid(
+                "optimize.variables",
+                "at least one design variable is needed",
+            ));
         }
         let objective = self.objective.build(&design)?;
         let mut terminal = Vec::new();

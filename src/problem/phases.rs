@@ -4,7 +4,7 @@ use super::checks::{finite, invalid, non_negative, Invalid};
 use super::integrator::IntegratorConfig;
 use super::steering::SteeringConfig;
 use super::ProblemConfig;
-use crate::design::Law;
+use crate::design::DesignedLaw;
 use crate::integrators::{Direction, Settings};
 use crate::mission::{Actions, AeroChoice, Phase, Trigger};
 use crate::quantity::Quantity;
@@ -40,7 +40,7 @@ impl ProblemConfig {
         vehicle: &Vehicle,
         aero_names: &[&String],
         integrator: &Settings,
-    ) -> Result<(Vec<Phase>, Vec<(usize, Law, bool)>), Invalid> {
+    ) -> Result<(Vec<Phase>, Vec<DesignedLaw>), Invalid> {
         if self.phases.is_empty() {
             return Err(invalid("phases", "at least one phase is needed"));
         }
@@ -125,7 +125,11 @@ impl ProblemConfig {
                 .transpose()?;
             let steering = built.map(|b| {
                 if let Some(law) = b.law {
-                    laws.push((i, law, b.values_left_out));
+                    laws.push(DesignedLaw {
+                        phase: i,
+                        law,
+                        values_left_out: b.values_left_out,
+                    });
                 }
                 b.steering
             });

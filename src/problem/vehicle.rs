@@ -2,7 +2,9 @@
 
 use super::checks::{finite, invalid, non_negative, positive, table, Invalid};
 use crate::interp::Table2;
-use crate::vehicle::{Aero, AeroModel, Coefficient, Engine, Jettisonable, Stage, ThrustCurve, Vehicle};
+use crate::vehicle::{
+    Aero, AeroModel, Coefficient, Engine, Jettisonable, Stage, ThrustCurve, Vehicle,
+};
 use serde::Deserialize;
 
 #[derive(Debug, Clone, Deserialize)]
@@ -388,4 +390,3 @@ impl AeroConfig {
         })
     }
 }
-
