@@ -209,3 +209,20 @@ fn a_checkpoint_of_another_version_of_the_problem_is_refused() {
     assert_eq!(o.status.code(), Some(1), "{err}");
     assert!(err.contains("another version of the problem"), "{err}");
 }
+
+#[test]
+fn inputs_that_would_take_unbounded_work_are_refused_at_load() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/minotaur_v_mto.toml");
+    let text = std::fs::read_to_string(path).unwrap();
+    for (from, to, key) in [
+        ("\nstep_s = 0.5", "\nstep_s = 1e-300", "integrator.step_s"),
+        ("interval_s = 10.0", "interval_s = 1e-9", "output.interval_s"),
+        ("\naltitude_m = 5.0", "\naltitude_m = -1e308", "launch.altitude_m"),
+    ] {
+        assert_eq!(text.matches(from).count(), 1, "{from}");
+        let (code, err, _, out, _dir) = run(&text.replacen(from, to, 1), "simulate");
+        assert_eq!(code, Some(2), "{to}: {err}");
+        assert!(err.contains(&format!("key `{key}`")), "{to}: {err}");
+        assert!(!out.exists());
+    }
+}

@@ -496,7 +496,8 @@ impl<'m> Runner<'m> {
             &mut |step| {
                 last_step = Some(*step);
                 match interval {
-                    None => rows.push(seg.point(step.t1, &step.x1)),
+                    None if rows.len() < max_rows => rows.push(seg.point(step.t1, &step.x1)),
+                    None => {}
                     Some(dt) => {
                         peaks.add(step.t1, &step.x1, &seg.forces(step.t1, &step.x1));
                         while next_sample < step.t1 && rows.len() < max_rows {
@@ -507,7 +508,7 @@ impl<'m> Runner<'m> {
                 }
             },
         );
-        if rows.len() >= max_rows && interval.is_some() {
+        if rows.len() >= max_rows {
             self.flight.peaks = peaks;
             for p in rows {
                 self.record(p);
@@ -515,8 +516,11 @@ impl<'m> Runner<'m> {
             return Err((
                 Status::StepLimit,
                 format!(
-                    "more than {MAX_OUTPUT_ROWS} output rows (output.interval_s = {} s){}",
-                    interval.unwrap_or_default(),
+                    "more than {MAX_OUTPUT_ROWS} output rows ({}){}",
+                    match interval {
+                        Some(dt) => format!("output.interval_s = {dt} s"),
+                        None => "one per integrator step".into(),
+                    },
                     self.waiting_for()
                 ),
             ));

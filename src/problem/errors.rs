@@ -77,6 +77,11 @@ pub(crate) fn deserialize_error(source: &str, file: &str, e: &toml::de::Error) -
     };
     let (unknown, missing) = (quoted("unknown field `"), quoted("missing field `"));
     let Some((mut key, mut span)) = key_at(source, span.start, unknown.as_deref()) else {
+        // A top-level key is missing: name it.
+        if let Some(field) = &missing {
+            let message = format!("missing required key `{field}`");
+            return located(source, file, Some(span), Some(field.clone()), message);
+        }
         return located(source, file, Some(span), None, message);
     };
     let mut message = message
@@ -142,24 +147,36 @@ pub(crate) fn deserialize_error(source: &str, file: &str, e: &toml::de::Error) -
     located(source, file, Some(span), Some(key), message)
 }
 
-/// The first key directly inside the table at `key` whose value serde would describe as
-/// `found` (`string "text"`, `boolean `true``, `integer `3``, `sequence`, `map`).
+/// The first key inside the table at `key` (or inside its lists) whose value serde would
+/// describe as `found` (`string "text"`, `boolean `true``, `integer `3``, `sequence`, `map`).
 fn child_of_type(source: &str, key: &str, found: &str) -> Option<String> {
     let root: toml::Value = toml::from_str(source).ok()?;
-    let toml::Value::Table(t) = KeyPath::parse(key)?.lookup(&root)? else {
+    let table = KeyPath::parse(key)?.lookup(&root)?;
+    fn search(v: &toml::Value, path: String, found: &str) -> Option<String> {
+        let hit = match v {
+            toml::Value::String(s) => found == format!("string {s:?}"),
+            toml::Value::Boolean(b) => found == format!("boolean `{b}`"),
+            toml::Value::Integer(i) => found == format!("integer `{i}`"),
+            toml::Value::Array(_) => found == "sequence",
+            toml::Value::Table(_) => found == "map",
+            _ => false,
+        };
+        if hit {
+            return Some(path);
+        }
+        match v {
+            toml::Value::Array(a) => a
+                .iter()
+                .enumerate()
+                .find_map(|(i, e)| search(e, format!("{path}[{i}]"), found)),
+            _ => None,
+        }
+    }
+    let toml::Value::Table(t) = table else {
         return None;
     };
-    let matches = |v: &toml::Value| match v {
-        toml::Value::String(s) => found == format!("string {s:?}"),
-        toml::Value::Boolean(b) => found == format!("boolean `{b}`"),
-        toml::Value::Integer(i) => found == format!("integer `{i}`"),
-        toml::Value::Array(_) => found == "sequence",
-        toml::Value::Table(_) => found == "map",
-        _ => false,
-    };
     t.iter()
-        .find(|(_, v)| matches(v))
-        .map(|(k, _)| format!("{key}.{k}"))
+        .find_map(|(k, v)| search(v, format!("{key}.{k}"), found))
 }
 
 /// A file that is not UTF-8 text, placed at its first bad byte.

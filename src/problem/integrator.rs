@@ -25,6 +25,10 @@ pub struct IntegratorConfig {
     pub max_time_s: Option<f64>,
 }
 
+/// Smallest fixed step accepted (s): below it a flight of minutes takes more steps than any
+/// limit allows.
+const MIN_STEP_S: f64 = 1e-6;
+
 /// The integrator a file gets when it names none: Dormand-Prince 5(4) with these relative and
 /// absolute tolerances and largest step (s).
 const DEFAULT_DORMAND_PRINCE: (f64, f64, f64) = (1e-10, 1e-10, 10.0);
@@ -81,6 +85,12 @@ impl IntegratorConfig {
                     self.step_s
                         .ok_or_else(|| invalid(key, "fixed-step methods need `step_s`"))?,
                 )?;
+                if step < MIN_STEP_S {
+                    return Err(invalid(
+                        k("step_s"),
+                        format!("must be at least {MIN_STEP_S:e} s, got {step:e}"),
+                    ));
+                }
                 if self.method == Some(MethodName::Rk4) {
                     Method::Rk4 { step_s: step }
                 } else {

@@ -7,6 +7,19 @@ use crate::launch;
 use crate::mission::Rail;
 use serde::Deserialize;
 
+/// Lowest launch altitude accepted (m): the deepest ocean floor is at about -11 km.
+const LOWEST_SITE_M: f64 = -11_000.0;
+
+fn site_altitude(h: f64) -> Result<f64, Invalid> {
+    match finite("launch.altitude_m", h)? {
+        h if h < LOWEST_SITE_M => Err(invalid(
+            "launch.altitude_m",
+            format!("{h} m is below the deepest point of the earth's surface ({LOWEST_SITE_M} m)"),
+        )),
+        h => Ok(h),
+    }
+}
+
 /// The start a `[launch]` section gives: the flight plane, the inertial state at t = 0, the rail
 /// (if any) and the altitude at which the flight hits the ground.
 #[derive(Debug, Clone, PartialEq)]
@@ -225,7 +238,7 @@ impl LaunchConfig {
                 impact_altitude_m,
                 ..
             } => {
-                finite("launch.altitude_m", altitude_m)?;
+                site_altitude(altitude_m)?;
                 non_negative("launch.speed_m_s", speed_m_s)?;
                 finite("launch.flight_path_angle_deg", flight_path_angle_deg)?;
                 let ground = matches!(self, LaunchConfig::Ground { .. });
@@ -269,7 +282,7 @@ impl LaunchConfig {
                     earth,
                     plane.lat0,
                     plane.az0,
-                    finite("launch.altitude_m", altitude_m)?,
+                    site_altitude(altitude_m)?,
                     0.0,
                     0.0,
                     mass_kg,

@@ -161,7 +161,7 @@ impl ProblemConfig {
             .map(|v| match positive("output.interval_s", v)? {
                 v if v < MIN_OUTPUT_INTERVAL_S => Err(invalid(
                     "output.interval_s",
-                    format!("must be at least {MIN_OUTPUT_INTERVAL_S} s (leave it out to write every step), got {v}"),
+                    format!("must be at least {MIN_OUTPUT_INTERVAL_S:e} s (leave it out to write every step), got {v:e}"),
                 )),
                 v => Ok(v),
             })

@@ -56,6 +56,9 @@ impl ProblemConfig {
         let mut names: Vec<&str> = Vec::new();
         for (i, p) in self.phases.iter().enumerate() {
             let k = format!("phases[{i}]");
+            if p.name.trim().is_empty() {
+                return Err(invalid(format!("{k}.name"), "must not be empty"));
+            }
             if names.contains(&p.name.as_str()) {
                 return Err(invalid(
                     format!("{k}.name"),

@@ -97,6 +97,9 @@ impl VehicleConfig {
         let mut names: Vec<&str> = Vec::new();
         for (i, s) in self.stages.iter().enumerate() {
             let k = |f: &str| format!("vehicle.stages[{i}].{f}");
+            if s.name.trim().is_empty() {
+                return Err(invalid(k("name"), "must not be empty"));
+            }
             if names.contains(&s.name.as_str()) {
                 return Err(invalid(
                     k("name"),
