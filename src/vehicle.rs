@@ -64,7 +64,7 @@ impl Engine {
         self.thrust_vac_n.at(burn_time_s) / (G0 * self.isp_vac_s.at(burn_time_s))
     }
 
-    /// Delivered thrust: T = T_vac * throttle - p_amb * A_exit, never negative (seed 000, V2 thrust model).
+    /// Delivered thrust: T = T_vac * throttle - p_amb * A_exit, never negative (docs/physics.md §1).
     pub fn thrust(&self, burn_time_s: f64, throttle: f64, ambient_pressure_pa: f64) -> f64 {
         (self.thrust_vac_n.at(burn_time_s) * throttle - ambient_pressure_pa * self.exit_area_m2)
             .max(0.0)
@@ -184,7 +184,7 @@ pub enum AeroModel {
     DragLift { cd: Coefficient, cl: Coefficient },
     /// Axial and normal coefficients in body axes.
     AxialNormal { ca: Coefficient, cn: Coefficient },
-    /// D = q m / beta (seed 000, app. 3), no lift.
+    /// D = q m / beta (docs/physics.md §1), no lift.
     Ballistic { beta_kg_m2: f64 },
 }
 
