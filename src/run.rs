@@ -177,7 +177,7 @@ fn limits(problem: &Problem) -> Vec<Limit> {
         .iter()
         .map(|p| Limit {
             quantity: p.quantity,
-            value: p.max,
+            value: p.limit,
         })
         .collect()
 }

@@ -212,12 +212,21 @@ fn a_checkpoint_of_another_version_of_the_problem_is_refused() {
 
 #[test]
 fn inputs_that_would_take_unbounded_work_are_refused_at_load() {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/minotaur_v_mto.toml");
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/minotaur_v_mto.toml");
     let text = std::fs::read_to_string(path).unwrap();
     for (from, to, key) in [
         ("\nstep_s = 0.5", "\nstep_s = 1e-300", "integrator.step_s"),
-        ("interval_s = 10.0", "interval_s = 1e-9", "output.interval_s"),
-        ("\naltitude_m = 5.0", "\naltitude_m = -1e308", "launch.altitude_m"),
+        (
+            "interval_s = 10.0",
+            "interval_s = 1e-9",
+            "output.interval_s",
+        ),
+        (
+            "\naltitude_m = 5.0",
+            "\naltitude_m = -1e308",
+            "launch.altitude_m",
+        ),
     ] {
         assert_eq!(text.matches(from).count(), 1, "{from}");
         let (code, err, _, out, _dir) = run(&text.replacen(from, to, 1), "simulate");

@@ -38,14 +38,34 @@ pub struct TerminalConstraint {
     pub scale: f64,
 }
 
-/// A path limit, enforced per phase on a smooth upper envelope (Kreisselmeier-Steinhauser) of its
+/// Which side of a path limit is allowed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PathKind {
+    Max,
+    /// A limit on the absolute value.
+    MaxAbs,
+    Min,
+}
+
+/// A path limit, enforced per phase on a smooth envelope (Kreisselmeier-Steinhauser) of its
 /// values at the phase's integrator steps.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct PathConstraint {
     pub quantity: Quantity,
-    pub max: f64,
-    pub absolute: bool,
+    pub limit: f64,
+    pub kind: PathKind,
     pub while_q_above_pa: Option<f64>,
+    pub scale: f64,
+    /// The phases (by index) it applies in; `None`: every phase.
+    pub phases: Option<Vec<usize>>,
+}
+
+/// A bound on a quantity at the start of a phase (e.g. the perigee at a cut-off).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EventConstraint {
+    pub phase: usize,
+    pub quantity: Quantity,
+    pub bound: Bound,
     pub scale: f64,
 }
 
@@ -78,6 +98,7 @@ pub struct Formulation {
     pub design: Design,
     pub objective: Objective,
     pub terminal: Vec<TerminalConstraint>,
+    pub event: Vec<EventConstraint>,
     pub path: Vec<PathConstraint>,
     pub settings: Settings,
 }

@@ -3,7 +3,8 @@
 //! mission ([`crate::design`]); nothing here reads files.
 
 use super::formulation::{
-    Bound, Formulation, Objective, ObjectiveTarget, PathConstraint, Settings, TerminalConstraint,
+    Bound, EventConstraint, Formulation, Objective, ObjectiveTarget, PathConstraint, PathKind,
+    Settings, TerminalConstraint,
 };
 use super::nlp::{EvalError, Evaluation, Nlp};
 use crate::design::{Settled, Start};
@@ -26,6 +27,7 @@ pub struct Shooting {
     pub variables: Vec<Settled>,
     pub objective: Objective,
     pub terminal: Vec<TerminalConstraint>,
+    pub event: Vec<EventConstraint>,
     pub path: Vec<PathConstraint>,
     pub phases: usize,
     objective_scale: f64,
@@ -59,6 +61,11 @@ fn ks_max(g: &[f64], rho: f64) -> f64 {
     top + g.iter().map(|&x| (rho * (x - top)).exp()).sum::<f64>().ln() / rho
 }
 
+/// The phases a path limit applies in.
+fn path_phases(c: &PathConstraint, phases: usize) -> Vec<usize> {
+    c.phases.clone().unwrap_or_else(|| (0..phases).collect())
+}
+
 /// 0 below 0, 1 above 1, C1 in between (3s^2 - 2s^3).
 fn smooth_step(s: f64) -> f64 {
     let s = s.clamp(0.0, 1.0);
@@ -75,6 +82,7 @@ impl Shooting {
             nominal: Mutex::new(None),
             objective: f.objective,
             terminal: f.terminal.clone(),
+            event: f.event.clone(),
             path: f.path.clone(),
             phases: mission.phases.len(),
             objective_scale: 1.0,
@@ -158,13 +166,24 @@ impl Shooting {
             ObjectiveTarget::Design(i) => x[i],
         };
         let (mut eq, mut ineq) = (Vec::new(), Vec::new());
+        let mut bounded = |v: f64, bound: Bound, scale: f64| match bound {
+            Bound::Equals(t) => eq.push((v - t) / scale),
+            Bound::Min(t) => ineq.push((t - v) / scale),
+            Bound::Max(t) => ineq.push((v - t) / scale),
+        };
         for c in &self.terminal {
-            let v = c.quantity.value(&last.point, surface);
-            match c.bound {
-                Bound::Equals(t) => eq.push((v - t) / c.scale),
-                Bound::Min(t) => ineq.push((t - v) / c.scale),
-                Bound::Max(t) => ineq.push((v - t) / c.scale),
-            }
+            bounded(c.quantity.value(&last.point, surface), c.bound, c.scale);
+        }
+        for c in &self.event {
+            // The point recorded as the phase starts (its actions applied).
+            let at = flight
+                .records
+                .iter()
+                .find(|r| r.phase == c.phase)
+                .ok_or_else(|| {
+                    ShootingError::Flight(format!("the flight never reached phase {}", c.phase))
+                })?;
+            bounded(c.quantity.value(&at.point, surface), c.bound, c.scale);
         }
         for c in &self.path {
             let mut samples: Vec<Vec<f64>> = vec![Vec::new(); self.phases];
@@ -174,13 +193,19 @@ impl Shooting {
                 let w = c
                     .while_q_above_pa
                     .map_or(1.0, |q| smooth_step((r.point.f.q_pa / q - 0.8) / 0.4));
-                let mut v = c.quantity.value(&r.point, surface);
-                if c.absolute {
-                    v = v.abs();
-                }
-                samples[r.phase].push(w * (v - c.max) / c.scale - (1.0 - w));
+                let v = c.quantity.value(&r.point, surface);
+                let excess = match c.kind {
+                    PathKind::Max => v - c.limit,
+                    PathKind::MaxAbs => v.abs() - c.limit,
+                    PathKind::Min => c.limit - v,
+                };
+                samples[r.phase].push(w * excess / c.scale - (1.0 - w));
             }
-            ineq.extend(samples.iter().map(|g| ks_max(g, KS_RHO)));
+            ineq.extend(
+                path_phases(c, self.phases)
+                    .into_iter()
+                    .map(|k| ks_max(&samples[k], KS_RHO)),
+            );
         }
         Ok((objective, eq, ineq))
     }
@@ -188,25 +213,35 @@ impl Shooting {
     /// Names of the equality and the inequality constraints, in evaluation order.
     pub fn constraint_names(&self, phase_names: &[String]) -> (Vec<String>, Vec<String>) {
         let (mut eq, mut ineq) = (Vec::new(), Vec::new());
+        let mut named = |what: String, bound: Bound| match bound {
+            Bound::Equals(v) => eq.push(format!("{what} = {v}")),
+            Bound::Min(v) => ineq.push(format!("{what} >= {v}")),
+            Bound::Max(v) => ineq.push(format!("{what} <= {v}")),
+        };
         for c in &self.terminal {
-            match c.bound {
-                Bound::Equals(v) => eq.push(format!("final {} = {v}", c.quantity.name())),
-                Bound::Min(v) => ineq.push(format!("final {} >= {v}", c.quantity.name())),
-                Bound::Max(v) => ineq.push(format!("final {} <= {v}", c.quantity.name())),
-            }
+            named(format!("final {}", c.quantity.name()), c.bound);
+        }
+        for c in &self.event {
+            let phase = phase_names.get(c.phase).map_or("?", String::as_str);
+            named(
+                format!("{} at the start of '{phase}'", c.quantity.name()),
+                c.bound,
+            );
         }
         for c in &self.path {
-            for phase in phase_names {
-                let q = if c.absolute {
-                    format!("|{}|", c.quantity.name())
-                } else {
-                    c.quantity.name().to_string()
+            let q = c.quantity.name();
+            let gate = c
+                .while_q_above_pa
+                .map(|g| format!(" while q_pa > {g}"))
+                .unwrap_or_default();
+            for k in path_phases(c, self.phases) {
+                let phase = phase_names.get(k).map_or("?", String::as_str);
+                let limit = match c.kind {
+                    PathKind::Max => format!("{q} <= {}", c.limit),
+                    PathKind::MaxAbs => format!("|{q}| <= {}", c.limit),
+                    PathKind::Min => format!("{q} >= {}", c.limit),
                 };
-                let gate = c
-                    .while_q_above_pa
-                    .map(|g| format!(" while q_pa > {g}"))
-                    .unwrap_or_default();
-                ineq.push(format!("{q} <= {} in phase '{phase}'{gate}", c.max));
+                ineq.push(format!("{limit} in phase '{phase}'{gate}"));
             }
         }
         (eq, ineq)
@@ -234,14 +269,21 @@ impl Nlp for Shooting {
     }
 
     fn num_eq(&self) -> usize {
+        let equalities = |b: &Bound| matches!(b, Bound::Equals(_));
         self.terminal
             .iter()
-            .filter(|c| matches!(c.bound, Bound::Equals(_)))
+            .filter(|c| equalities(&c.bound))
             .count()
+            + self.event.iter().filter(|c| equalities(&c.bound)).count()
     }
 
     fn num_ineq(&self) -> usize {
-        self.terminal.len() - self.num_eq() + self.path.len() * self.phases
+        let path: usize = self
+            .path
+            .iter()
+            .map(|c| path_phases(c, self.phases).len())
+            .sum();
+        self.terminal.len() + self.event.len() - self.num_eq() + path
     }
 
     fn bounds(&self) -> (Vec<f64>, Vec<f64>) {

@@ -8,7 +8,8 @@ use crate::design::{Design, DesignedLaw, Target, Variable};
 use crate::mission::{Mission, Trigger};
 use crate::optimizer::fd::FdKind;
 use crate::optimizer::formulation::{
-    Bound, Formulation, Objective, ObjectiveTarget, PathConstraint, Settings, TerminalConstraint,
+    Bound, EventConstraint, Formulation, Objective, ObjectiveTarget, PathConstraint, PathKind,
+    Settings, TerminalConstraint,
 };
 use crate::quantity::Quantity;
 use serde::Deserialize;
@@ -20,6 +21,8 @@ pub struct OptimizeConfig {
     pub variables: Vec<VariableConfig>,
     #[serde(default)]
     pub terminal: Vec<TerminalConfig>,
+    #[serde(default)]
+    pub event: Vec<EventConfig>,
     #[serde(default)]
     pub path: Vec<PathConfig>,
     #[serde(default)]
@@ -78,7 +81,22 @@ pub struct PathConfig {
     pub quantity: String,
     pub max: Option<f64>,
     pub max_abs: Option<f64>,
+    pub min: Option<f64>,
     pub while_q_above_pa: Option<f64>,
+    pub scale: Option<f64>,
+    /// The phases the limit applies in (by name); default every phase.
+    pub phases: Option<Vec<String>>,
+}
+
+/// A bound on a quantity at the start of a phase.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EventConfig {
+    pub phase: String,
+    pub quantity: String,
+    pub equals: Option<f64>,
+    pub min: Option<f64>,
+    pub max: Option<f64>,
     pub scale: Option<f64>,
 }
 
@@ -410,6 +428,41 @@ fn resolve(
     }
 }
 
+/// `equals`, or `min` and/or `max`, each with its scale (default `max(|target|, 1)`).
+fn bounds(
+    key: &str,
+    equals: Option<f64>,
+    min: Option<f64>,
+    max: Option<f64>,
+    scale: Option<f64>,
+) -> Result<Vec<(Bound, f64)>, Invalid> {
+    let given: Vec<(Bound, &str)> = [
+        equals.map(|v| (Bound::Equals(v), "equals")),
+        min.map(|v| (Bound::Min(v), "min")),
+        max.map(|v| (Bound::Max(v), "max")),
+    ]
+    .into_iter()
+    .flatten()
+    .collect();
+    if given.is_empty() || (equals.is_some() && given.len() > 1) {
+        return Err(invalid(key, "give equals, or min and/or max"));
+    }
+    given
+        .into_iter()
+        .map(|(b, name)| {
+            let target = match b {
+                Bound::Equals(v) | Bound::Min(v) | Bound::Max(v) => v,
+            };
+            finite(&format!("{key}.{name}"), target)?;
+            let scale = match scale {
+                Some(s) => positive(&format!("{key}.scale"), s)?,
+                None => target.abs().max(1.0),
+            };
+            Ok((b, scale))
+        })
+        .collect()
+}
+
 impl OptimizeConfig {
     /// Resolve and validate against the built mission; `laws` are the phases' laws with
     /// parameters.
@@ -499,29 +552,28 @@ impl OptimizeConfig {
         for (i, t) in self.terminal.iter().enumerate() {
             let key = format!("optimize.terminal[{i}]");
             let q = quantity(&format!("{key}.quantity"), &t.quantity)?;
-            let bounds: Vec<(Bound, &str)> = [
-                t.equals.map(|v| (Bound::Equals(v), "equals")),
-                t.min.map(|v| (Bound::Min(v), "min")),
-                t.max.map(|v| (Bound::Max(v), "max")),
-            ]
-            .into_iter()
-            .flatten()
-            .collect();
-            if bounds.is_empty() || (t.equals.is_some() && bounds.len() > 1) {
-                return Err(invalid(key, "give equals, or min and/or max"));
-            }
-            for (b, name) in bounds {
-                let target = match b {
-                    Bound::Equals(v) | Bound::Min(v) | Bound::Max(v) => v,
-                };
-                finite(&format!("{key}.{name}"), target)?;
-                let scale = match t.scale {
-                    Some(s) => positive(&format!("{key}.scale"), s)?,
-                    None => target.abs().max(1.0),
-                };
+            for (bound, scale) in bounds(&key, t.equals, t.min, t.max, t.scale)? {
                 terminal.push(TerminalConstraint {
                     quantity: q,
-                    bound: b,
+                    bound,
+                    scale,
+                });
+            }
+        }
+        let phase_names: Vec<&str> = m.phases.iter().map(|p| p.name.as_str()).collect();
+        let phase = |key: &str, name: &str| {
+            select(&Part::Key(name.to_string()), &phase_names, "phase", key)
+        };
+        let mut event = Vec::new();
+        for (i, e) in self.event.iter().enumerate() {
+            let key = format!("optimize.event[{i}]");
+            let k = phase(&format!("{key}.phase"), &e.phase)?;
+            let q = quantity(&format!("{key}.quantity"), &e.quantity)?;
+            for (bound, scale) in bounds(&key, e.equals, e.min, e.max, e.scale)? {
+                event.push(EventConstraint {
+                    phase: k,
+                    quantity: q,
+                    bound,
                     scale,
                 });
             }
@@ -529,31 +581,45 @@ impl OptimizeConfig {
         let mut path = Vec::new();
         for (i, p) in self.path.iter().enumerate() {
             let key = format!("optimize.path[{i}]");
-            let (max, absolute, name) = match (p.max, p.max_abs) {
-                (Some(m), None) => (m, false, "max"),
-                (None, Some(m)) => (m, true, "max_abs"),
-                _ => return Err(invalid(key, "give exactly one of max or max_abs")),
+            let (limit, kind, name) = match (p.max, p.max_abs, p.min) {
+                (Some(m), None, None) => (m, PathKind::Max, "max"),
+                (None, Some(m), None) => (m, PathKind::MaxAbs, "max_abs"),
+                (None, None, Some(m)) => (m, PathKind::Min, "min"),
+                _ => return Err(invalid(key, "give exactly one of max, max_abs or min")),
             };
-            finite(&format!("{key}.{name}"), max)?;
+            finite(&format!("{key}.{name}"), limit)?;
             let scale = match p.scale {
                 Some(s) => positive(&format!("{key}.scale"), s)?,
-                None => max.abs().max(1e-9),
+                None => limit.abs().max(1e-9),
             };
+            let phases = p
+                .phases
+                .as_ref()
+                .map(|names| {
+                    names
+                        .iter()
+                        .enumerate()
+                        .map(|(j, n)| phase(&format!("{key}.phases[{j}]"), n))
+                        .collect::<Result<Vec<usize>, Invalid>>()
+                })
+                .transpose()?;
             path.push(PathConstraint {
                 quantity: quantity(&format!("{key}.quantity"), &p.quantity)?,
-                max,
-                absolute,
+                limit,
+                kind,
                 while_q_above_pa: p
                     .while_q_above_pa
                     .map(|q| positive(&format!("{key}.while_q_above_pa"), q))
                     .transpose()?,
                 scale,
+                phases,
             });
         }
         Ok(Formulation {
             design,
             objective,
             terminal,
+            event,
             path,
             settings: self.settings.build()?,
         })
