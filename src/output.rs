@@ -39,6 +39,23 @@ pub struct FinalState {
     /// Inclination of the flight plane (deg) from the final point's latitude and local azimuth
     /// along it: cos i = cos(lat) sin(Az) (docs/physics.md §2).
     pub inclination_deg: f64,
+    pub radius_m: f64,
+    pub vr_m_s: f64,
+    pub vv_m_s: f64,
+}
+
+/// Delta-v delivered (the integral of thrust / mass), in all and by phase.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct DeltaV {
+    pub total_m_s: f64,
+    /// The phases that delivered any, in flight order.
+    pub burns: Vec<BurnOut>,
+}
+
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct BurnOut {
+    pub phase: String,
+    pub delta_v_m_s: f64,
 }
 
 #[derive(Debug, Clone, Serialize, PartialEq)]
@@ -61,6 +78,7 @@ pub struct Summary {
     pub max_alpha_deg: f64,
     pub max_axial_accel_g: f64,
     pub events: Vec<EventOut>,
+    pub delta_v: DeltaV,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub optimization: Option<serde_json::Value>,
 }
@@ -108,6 +126,9 @@ impl Summary {
                         let g = &p.f.geometry;
                         (g.cos_lat * g.sin_az).clamp(-1.0, 1.0).acos().to_degrees()
                     },
+                    radius_m: p.x.r_m,
+                    vr_m_s: p.x.vr_m_s,
+                    vv_m_s: p.x.vv_m_s,
                 }
             }
             None => FinalState {
@@ -123,7 +144,26 @@ impl Summary {
                 apogee_altitude_m: f64::NAN,
                 perigee_altitude_m: f64::NAN,
                 inclination_deg: f64::NAN,
+                radius_m: f64::NAN,
+                vr_m_s: f64::NAN,
+                vv_m_s: f64::NAN,
             },
+        };
+        let starts = &flight.phase_start_delta_v_m_s;
+        let total = peaks.delta_v_m_s;
+        let burns = starts
+            .iter()
+            .enumerate()
+            .map(|(k, &dv0)| (k, starts.get(k + 1).copied().unwrap_or(total) - dv0))
+            .filter(|&(_, dv)| dv > 0.0)
+            .map(|(k, dv)| BurnOut {
+                phase: m.phases[k].name.clone(),
+                delta_v_m_s: dv,
+            })
+            .collect();
+        let delta_v = DeltaV {
+            total_m_s: total,
+            burns,
         };
         Summary {
             problem: m.name.clone(),
@@ -142,6 +182,7 @@ impl Summary {
                     time_s: e.time_s,
                 })
                 .collect(),
+            delta_v,
             optimization: None,
         }
     }

@@ -147,6 +147,8 @@ pub struct Flight {
     pub propellant_used_kg: f64,
     /// Peaks over every integrator step, whatever the output sampling.
     pub peaks: Peaks,
+    /// The flight's delta-v (m/s, see [`Peaks::delta_v_m_s`]) when each phase started, by phase.
+    pub phase_start_delta_v_m_s: Vec<f64>,
 }
 
 /// Air speed (m/s) below which the angle of attack is not counted: it means nothing at rest
@@ -160,6 +162,11 @@ pub struct Peaks {
     pub max_q_time_s: f64,
     pub max_alpha_deg: f64,
     pub max_axial_accel_g: f64,
+    /// Delta-v delivered so far, the integral of thrust / mass over time (trapezoidal rule on
+    /// the integrator's steps).
+    pub delta_v_m_s: f64,
+    /// Time and thrust acceleration at the last step added.
+    last_thrust_accel: Option<(f64, f64)>,
 }
 
 impl Peaks {
@@ -172,6 +179,24 @@ impl Peaks {
             self.max_alpha_deg = self.max_alpha_deg.max(f.alpha_rad.to_degrees().abs());
         }
         self.max_axial_accel_g = self.max_axial_accel_g.max(f.axial_accel_g(x.mass_kg));
+        let a = f.thrust_n / x.mass_kg;
+        match self.last_thrust_accel {
+            // Sampled rows re-added after their segment come earlier in time: skipped.
+            Some((t0, _)) if t < t0 => {}
+            Some((t0, a0)) => {
+                self.delta_v_m_s += 0.5 * (a0 + a) * (t - t0);
+                self.last_thrust_accel = Some((t, a));
+            }
+            None => self.last_thrust_accel = Some((t, a)),
+        }
+    }
+
+    /// The thrust acceleration jumps at `t` (an engine cut off or lit between two steps): the
+    /// delta-v integral restarts from the new value there.
+    fn restart_thrust(&mut self, t: f64, x: &State, f: &Forces) {
+        if self.last_thrust_accel.is_none_or(|(t0, _)| t >= t0) {
+            self.last_thrust_accel = Some((t, f.thrust_n / x.mass_kg));
+        }
     }
 }
 
@@ -220,6 +245,7 @@ pub fn fly_resumed(m: &Mission, nominal: &Flight, from: &Resume) -> Flight {
     run.flight.downrange_m = nominal.downrange_m[..from.records].to_vec();
     run.flight.events = nominal.events[..from.events].to_vec();
     run.flight.peaks = from.peaks;
+    run.flight.phase_start_delta_v_m_s = nominal.phase_start_delta_v_m_s[..from.phase].to_vec();
     run.start_phase(from.phase);
     if !m.phases[from.phase].terminate {
         run.fly_phases();

@@ -79,6 +79,7 @@ impl<'m> Runner<'m> {
                 downrange_m: Vec::new(),
                 propellant_used_kg: 0.0,
                 peaks: Peaks::default(),
+                phase_start_delta_v_m_s: Vec::new(),
             },
             resumes: record_resumes.then(Vec::new),
         }
@@ -204,6 +205,9 @@ impl<'m> Runner<'m> {
             self.s.settings = settings;
         }
         self.event(phase.name.clone());
+        self.flight
+            .phase_start_delta_v_m_s
+            .push(self.flight.peaks.delta_v_m_s);
         let p = self.segment().point(self.s.t, &self.s.x);
         self.record(p);
     }
@@ -422,6 +426,9 @@ impl<'m> Runner<'m> {
         trigger: Option<&Trigger>,
     ) -> Result<SegmentEnd, (Status, String)> {
         let m = self.m;
+        let (t0, x0) = (self.s.t, self.s.x);
+        let f0 = self.segment().forces(t0, &x0);
+        self.flight.peaks.restart_thrust(t0, &x0, &f0);
         let seg = self.segment();
         if let Some(stop) = self.grounded(&seg) {
             return Err(stop);

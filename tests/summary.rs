@@ -1,0 +1,62 @@
+//! What `summary.json` reports beyond the state: the delta-v of each burn and the final radius
+//! and velocity components, against the rocket equation.
+
+use ascent::{mission, output::Summary, problem};
+use std::path::Path;
+
+#[test]
+fn delta_v_of_each_burn_is_the_rocket_equation_in_vacuum() {
+    // The orbit raise in vacuum: constant thrust and Isp, no back-pressure, so the integral of
+    // thrust / mass over each burn is c ln(m_start / m_end) with c = g0 Isp (Tsiolkovsky).
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/orbit_raise.toml");
+    let p = problem::load(&path).unwrap();
+    let flight = mission::fly(&p.mission);
+    let s = Summary::new(&p.mission, &flight);
+    let c = 9.80665 * p.config.vehicle.stages[0].isp_vac_s.unwrap();
+    let mass_at = |phase: &str| {
+        let k = p
+            .mission
+            .phases
+            .iter()
+            .position(|ph| ph.name == phase)
+            .unwrap();
+        flight
+            .records
+            .iter()
+            .find(|r| r.phase == k)
+            .unwrap()
+            .point
+            .x
+            .mass_kg
+    };
+    let burns: Vec<(&str, f64)> = s
+        .delta_v
+        .burns
+        .iter()
+        .map(|b| (b.phase.as_str(), b.delta_v_m_s))
+        .collect();
+    assert_eq!(
+        burns.iter().map(|b| b.0).collect::<Vec<_>>(),
+        ["burn1", "burn2"]
+    );
+    // RK4 steps of 5 s on a smooth 1/m: the trapezoidal rule is good to about 1e-7 relative.
+    let expect1 = c * (mass_at("burn1") / mass_at("coast")).ln();
+    let expect2 = c * (mass_at("burn2") / mass_at("end")).ln();
+    assert!(
+        (burns[0].1 - expect1).abs() < 1e-6 * expect1,
+        "{} vs {expect1}",
+        burns[0].1
+    );
+    assert!(
+        (burns[1].1 - expect2).abs() < 1e-6 * expect2,
+        "{} vs {expect2}",
+        burns[1].1
+    );
+    assert!((s.delta_v.total_m_s - burns[0].1 - burns[1].1).abs() < 1e-9);
+    let last = flight.last().unwrap().point;
+    assert_eq!(s.final_state.radius_m, last.x.r_m);
+    assert_eq!(
+        (s.final_state.vr_m_s, s.final_state.vv_m_s),
+        (last.x.vr_m_s, last.x.vv_m_s)
+    );
+}
