@@ -235,3 +235,21 @@ fn inputs_that_would_take_unbounded_work_are_refused_at_load() {
         assert!(!out.exists());
     }
 }
+
+#[test]
+fn a_coast_toward_a_time_or_a_downrange_angle_is_not_cut_at_one_period() {
+    // Two and a half revolutions: time and the integrated downrange angle keep growing, so the
+    // one-period coast limit must not apply to them (the circular period at 7,000 km is 5,828 s).
+    for start in [
+        "start = { quantity = \"time_s\", value = 15000.0, direction = \"rising\" }",
+        "start = { downrange_angle_deg = 900.0, direction = \"rising\" }",
+    ] {
+        let text = coast("").replace(
+            "start = { altitude_m = 2.0e6, direction = \"rising\" }",
+            start,
+        );
+        let (code, err, s, ..) = run(&text, "simulate");
+        assert_eq!(code, Some(0), "{start}: {err}");
+        assert_eq!(s["status"], "completed", "{start}");
+    }
+}

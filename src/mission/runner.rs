@@ -8,6 +8,7 @@ use super::{
 };
 use crate::dynamics::{Burning, Point, Segment, State};
 use crate::integrators::{self, Direction, Event, IntegrationError, Settings, Stop, System};
+use crate::quantity::Quantity;
 use crate::steering::Steering;
 
 /// Per-stage bookkeeping during a flight.
@@ -282,7 +283,13 @@ impl<'m> Runner<'m> {
             // Coasting toward a crossing: on a Kepler orbit every value the flight will ever take
             // comes within one period, so waiting longer is a flight that never gets there.
             let coasting = !self.s.stages.iter().any(|s| s.burning);
-            if coasting && matches!(next.map(|p| &p.start), Some(Trigger::Crossing { .. })) {
+            // (Time and the integrated downrange angle grow without bound: no period limits them.)
+            let periodic = matches!(
+                next.map(|p| &p.start),
+                Some(Trigger::Crossing { quantity, .. })
+                    if !matches!(quantity, Quantity::Time | Quantity::DownrangeAngle)
+            );
+            if coasting && periodic {
                 if let Some(period) = self.orbital_period() {
                     let t = self.s.t + COAST_PERIODS * period;
                     if t < t_end {
