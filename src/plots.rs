@@ -209,9 +209,19 @@ pub fn flight_svgs(m: &Mission, flight: &Flight, limits: &[Limit]) -> Vec<(Strin
 /// Plots of an optimizer history: the objective (linear) and the largest constraint violation
 /// (logarithmic, values below [`LOG_FLOOR`] drawn at the floor) against the iteration.
 pub fn history_svgs(history: &[IterRecord]) -> Vec<(String, String)> {
+    history_svgs_in(history, "objective (scaled)", &|v| v)
+}
+
+/// As [`history_svgs`], the objective drawn as `physical(scaled)` under `label` (its name and
+/// unit).
+pub fn history_svgs_in(
+    history: &[IterRecord],
+    label: &str,
+    physical: &dyn Fn(f64) -> f64,
+) -> Vec<(String, String)> {
     let objective: Vec<(f64, f64)> = history
         .iter()
-        .map(|r| (r.iteration as f64, r.objective))
+        .map(|r| (r.iteration as f64, physical(r.objective)))
         .collect();
     let violation: Vec<(f64, f64)> = history
         .iter()
@@ -227,7 +237,7 @@ pub fn history_svgs(history: &[IterRecord]) -> Vec<(String, String)> {
     let obj = Chart::new(
         "optimizer: objective vs iteration".to_string(),
         "iteration",
-        "objective (scaled)",
+        label,
         finite(&objective),
     );
     let mut viol = Chart::new(

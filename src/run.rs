@@ -107,7 +107,12 @@ pub fn optimize(
         &optimizer::history_csv(&opt.result.history),
     )?;
     let mut svgs = plots::flight_svgs(&opt.mission, &opt.flight, &limits(problem));
-    svgs.extend(plots::history_svgs(&opt.result.history));
+    let physical = |v: f64| opt.shooting.physical_objective(v);
+    svgs.extend(plots::history_svgs_in(
+        &opt.result.history,
+        &opt.objective_name(),
+        &physical,
+    ));
     crate::report::write(dir, &summary, &problem.config.description, &svgs)?;
     let text = crate::problem::optimum_toml(&problem.source, &opt.shooting.start, &opt.design)
         .map_err(|message| OutputError::Encode {

@@ -60,3 +60,34 @@ fn delta_v_of_each_burn_is_the_rocket_equation_in_vacuum() {
         (last.x.vr_m_s, last.x.vv_m_s)
     );
 }
+
+#[test]
+fn the_objective_is_reported_and_plotted_in_its_own_unit() {
+    // Delta III maximizes the final mass: the SQP sees -m / 100 kg; the user sees kilograms.
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/delta_iii.toml");
+    let p = problem::load(&path).unwrap();
+    let opt = ascent::optimizer::optimize(
+        &p.mission,
+        p.formulation.as_ref().unwrap(),
+        Default::default(),
+    )
+    .unwrap();
+    let mf = opt.flight.last().unwrap().point.x.mass_kg;
+    assert_eq!(opt.objective_name(), "final.mass_kg");
+    assert_eq!(opt.objective_value(), mf);
+    let last = opt.result.history.last().unwrap().objective;
+    assert!((opt.shooting.physical_objective(last) - mf).abs() < 1e-9 * mf);
+    let physical = |v: f64| opt.shooting.physical_objective(v);
+    let svgs =
+        ascent::plots::history_svgs_in(&opt.result.history, &opt.objective_name(), &physical);
+    let (_, objective_svg) = svgs
+        .iter()
+        .find(|(n, _)| n == "objective_vs_iteration")
+        .unwrap();
+    assert!(objective_svg.contains("final.mass_kg"));
+    // The axis is in kilograms: a tick at 7500 (the scaled, negated values lie near -75).
+    assert!(
+        objective_svg.contains(">7500<") || objective_svg.contains("7500\n"),
+        "axis in kg"
+    );
+}

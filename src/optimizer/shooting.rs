@@ -100,6 +100,12 @@ impl Shooting {
         self.start.initial()
     }
 
+    /// The objective in its own unit from the value the SQP sees (scaled, negated to maximize).
+    pub fn physical_objective(&self, scaled: f64) -> f64 {
+        let sign = if self.objective.maximize { -1.0 } else { 1.0 };
+        sign * scaled * self.objective_scale
+    }
+
     /// The mission flown by design `x`; `every_step` records each integrator step (for path limits).
     pub fn mission(&self, x: &[f64], every_step: bool) -> Result<Mission, ShootingError> {
         let mut m = self.start.mission(x).map_err(ShootingError::Design)?;
