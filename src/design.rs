@@ -9,6 +9,17 @@ use crate::steering::{Steering, TableVariable};
 use crate::vehicle::{Engine, ThrustCurve};
 use std::f64::consts::FRAC_PI_2;
 
+/// Why a design cannot be applied to its mission.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum DesignError {
+    #[error("{name} = {value} is not a finite number")]
+    NotFinite { name: String, value: f64 },
+    #[error("{name}: {reason}")]
+    Unusable { name: String, reason: String },
+    #[error("a designed steering law: {0}")]
+    Table(#[from] crate::interp::TableError),
+}
+
 /// How fast a pitch-over turns: over a duration, or at a rate.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum PitchRate {
@@ -52,7 +63,7 @@ pub enum Law {
 
 impl Law {
     /// The law in SI radians. Fails only on values no file would pass validation with.
-    pub fn steering(&self) -> Result<Steering, String> {
+    pub fn steering(&self) -> Result<Steering, DesignError> {
         let radians = |deg: &[f64]| deg.iter().map(|d| d.to_radians()).collect::<Vec<f64>>();
         Ok(match self {
             Law::PitchOver { angle_deg, rate } => {
@@ -73,7 +84,7 @@ impl Law {
                 cubic,
             } => Steering::PitchTable {
                 variable: *variable,
-                table: Table1::new(knots.clone(), radians(pitch_deg)).map_err(|e| e.to_string())?,
+                table: Table1::new(knots.clone(), radians(pitch_deg))?,
                 cubic: *cubic,
             },
             Law::AlphaTable {
@@ -81,8 +92,7 @@ impl Law {
                 alpha_deg,
                 cubic,
             } => Steering::AlphaTable {
-                table: Table1::new(knots_s.clone(), radians(alpha_deg))
-                    .map_err(|e| e.to_string())?,
+                table: Table1::new(knots_s.clone(), radians(alpha_deg))?,
                 cubic: *cubic,
             },
             Law::LinearTangent {
@@ -307,7 +317,7 @@ impl Design {
     /// left out starts at alpha = 0, or at the pitch of the gravity turn the phase flies meanwhile,
     /// read at the table's knots (a straight fall from 90 to 0 deg over the knots where that flight
     /// does not complete). Starting values are clamped to the bounds.
-    pub fn start(&self, mission: &Mission) -> Result<Start, String> {
+    pub fn start(&self, mission: &Mission) -> Result<Start, DesignError> {
         let mut laws = self.laws.clone();
         if laws.iter().any(|l| l.values_left_out) {
             let placeholder = mission::fly(mission);
@@ -330,8 +340,8 @@ impl Design {
                         .clone()
                         .param_mut(key, *index)
                         .map(|x| *x)
-                        .ok_or_else(|| format!("{}: no such parameter", v.name))?,
-                    (None, _) => return Err(format!("{}: no starting value", v.name)),
+                        .ok_or_else(|| unusable(&v.name, "no such parameter of its law"))?,
+                    (None, _) => return Err(unusable(&v.name, "no starting value")),
                 };
                 let initial = file.clamp(v.lower, v.upper);
                 let scale = v.scale.unwrap_or(if v.upper > v.lower {
@@ -350,12 +360,19 @@ impl Design {
                     first_phase: v.first_phase,
                 })
             })
-            .collect::<Result<_, String>>()?;
+            .collect::<Result<_, DesignError>>()?;
         Ok(Start {
             base,
             variables,
             laws,
         })
+    }
+}
+
+fn unusable(name: &str, reason: &str) -> DesignError {
+    DesignError::Unusable {
+        name: name.to_string(),
+        reason: reason.to_string(),
     }
 }
 
@@ -419,12 +436,15 @@ impl Start {
     }
 
     /// A copy of the base mission with design `x` applied.
-    pub fn mission(&self, x: &[f64]) -> Result<Mission, String> {
+    pub fn mission(&self, x: &[f64]) -> Result<Mission, DesignError> {
         let mut m = self.base.clone();
         let mut vehicle_changed = false;
         for (v, &xi) in self.variables.iter().zip(x) {
             if !xi.is_finite() {
-                return Err(format!("{} = {xi} is not a finite number", v.name));
+                return Err(DesignError::NotFinite {
+                    name: v.name.clone(),
+                    value: xi,
+                });
             }
             let stages = &mut m.vehicle.stages;
             match v.target {
@@ -455,9 +475,7 @@ impl Start {
                 Target::StartValue { phase } => match &mut m.phases[phase].start {
                     Trigger::Time(t) | Trigger::Elapsed(t) => *t = xi,
                     Trigger::Crossing { value, .. } => *value = xi,
-                    Trigger::Burnout(_) => {
-                        return Err(format!("{}: a burnout has no value", v.name))
-                    }
+                    Trigger::Burnout(_) => return Err(unusable(&v.name, "a burnout has no value")),
                 },
                 Target::Throttle { phase, entry } => m.phases[phase].actions.throttle[entry].1 = xi,
                 Target::LawParam { .. } => continue,

@@ -38,7 +38,7 @@ pub struct Shooting {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ShootingError {
     #[error("the design cannot be applied: {0}")]
-    Design(String),
+    Design(#[from] crate::design::DesignError),
     #[error("{0}")]
     Flight(String),
 }

@@ -219,7 +219,7 @@ impl SteeringConfig {
             },
         };
         Ok(BuiltLaw {
-            steering: law.steering().map_err(|e| invalid(key, e))?,
+            steering: law.steering().map_err(|e| invalid(key, e.to_string()))?,
             law: Some(law),
             values_left_out: false,
         })
