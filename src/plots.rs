@@ -126,8 +126,8 @@ const TIME_PLOTS: &[(&str, &str, Quantity, f64, &str)] = &[
     ),
 ];
 
-/// Plots of a flight: altitude vs downrange, and altitude, speed, dynamic pressure, alpha,
-/// pitch, mass and axial acceleration vs time (alpha only above [`ALPHA_MIN_AIR_SPEED_M_S`]:
+/// Plots of a flight: altitude vs ground downrange, and altitude, speed, dynamic pressure, alpha,
+/// pitch, mass (on a log axis) and axial acceleration vs time (alpha only above [`ALPHA_MIN_AIR_SPEED_M_S`]:
 /// at rest in the air it is undefined). Event times are drawn as vertical lines labelled with
 /// the event name (where labels do not crowd each other), phase starts are marked on the
 /// altitude-downrange curve, and each limit is drawn on the plot of its quantity.
@@ -136,16 +136,18 @@ pub fn flight_svgs(m: &Mission, flight: &Flight, limits: &[Limit]) -> Vec<(Strin
     let value = |q: Quantity, p: &Point| q.value(p, surface);
     let mut out = Vec::new();
 
-    // Altitude vs downrange (the inertial downrange of trajectory.csv).
+    // Altitude over the ground: against the great-circle distance from the (turning) launch site.
     let pts: Vec<(f64, f64)> = flight
         .records
         .iter()
-        .zip(&flight.downrange_m)
-        .map(|(r, d)| (d * 1e-3, value(Quantity::Altitude, &r.point) * 1e-3))
+        .map(|r| {
+            let d = crate::output::ground_downrange_m(m, &r.point);
+            (d * 1e-3, value(Quantity::Altitude, &r.point) * 1e-3)
+        })
         .collect();
     let mut chart = Chart::new(
-        format!("{}: altitude vs downrange", m.name),
-        "downrange (km)",
+        format!("{}: altitude vs ground downrange", m.name),
+        "ground downrange (km)",
         "altitude (km)",
         finite(&pts),
     );
@@ -196,6 +198,8 @@ pub fn flight_svgs(m: &Mission, flight: &Flight, limits: &[Limit]) -> Vec<(Strin
         );
         chart.vlines = events.clone();
         chart.x_extent = flight.records.iter().map(|r| r.point.t).collect();
+        // Mass spans orders of magnitude over staging: a log axis keeps the upper stages readable.
+        chart.log_y = q == Quantity::Mass;
         let unit = label
             .rsplit_once('(')
             .map(|(_, u)| u.trim_end_matches(')'))
