@@ -166,6 +166,30 @@ impl Law {
         }
     }
 
+    /// Whether parameter `key` is a table (a list in the file) rather than one number.
+    pub fn is_table(&self, key: &str) -> bool {
+        match self {
+            Law::PitchTable { variable, .. } => key == "pitch_deg" || key == table_key(*variable),
+            Law::AlphaTable { .. } => key == "alpha_deg" || key == "time_s",
+            _ => false,
+        }
+    }
+
+    /// A table law's values key and its number of knots (also when the values are left out).
+    pub fn table_values(&self) -> Option<(&'static str, usize)> {
+        match self {
+            Law::PitchTable { knots, .. } => Some(("pitch_deg", knots.len())),
+            Law::AlphaTable { knots_s, .. } => Some(("alpha_deg", knots_s.len())),
+            _ => None,
+        }
+    }
+
+    /// The value of parameter `key` (element `index` of a table).
+    pub fn param(&self, key: &str, index: usize) -> Option<f64> {
+        let (_, values) = self.params().into_iter().find(|(k, _)| *k == key)?;
+        values.get(index).copied()
+    }
+
     /// The parameter `key` (element `index` of a table), for an edit.
     pub fn param_mut(&mut self, key: &str, index: usize) -> Option<&mut f64> {
         fn scalar(v: &mut f64, index: usize) -> Option<&mut f64> {
@@ -337,9 +361,7 @@ impl Design {
                     (Some(x), _) => *x,
                     (None, Target::LawParam { law, key, index }) => laws[*law]
                         .law
-                        .clone()
-                        .param_mut(key, *index)
-                        .map(|x| *x)
+                        .param(key, *index)
                         .ok_or_else(|| unusable(&v.name, "no such parameter of its law"))?,
                     (None, _) => return Err(unusable(&v.name, "no starting value")),
                 };
@@ -367,6 +389,11 @@ impl Design {
             laws,
         })
     }
+}
+
+/// The engine `e` with other thrust and Isp curves (its burn table rebuilt).
+fn with_curves(e: &Engine, thrust: ThrustCurve, isp: ThrustCurve) -> Engine {
+    Engine::new(thrust, isp, e.exit_area_m2, e.throttle_min, e.throttle_max)
 }
 
 fn unusable(name: &str, reason: &str) -> DesignError {
@@ -438,7 +465,6 @@ impl Start {
     /// A copy of the base mission with design `x` applied.
     pub fn mission(&self, x: &[f64]) -> Result<Mission, DesignError> {
         let mut m = self.base.clone();
-        let mut vehicle_changed = false;
         for (v, &xi) in self.variables.iter().zip(x) {
             if !xi.is_finite() {
                 return Err(DesignError::NotFinite {
@@ -453,23 +479,13 @@ impl Start {
                 Target::PropellantMass { stage } => stages[stage].propellant_mass_kg = xi,
                 Target::ThrustVac { stage } => {
                     let e = &stages[stage].engine;
-                    stages[stage].engine = Engine::new(
-                        ThrustCurve::Constant(xi),
-                        e.isp_vac_s.clone(),
-                        e.exit_area_m2,
-                        e.throttle_min,
-                        e.throttle_max,
-                    );
+                    stages[stage].engine =
+                        with_curves(e, ThrustCurve::Constant(xi), e.isp_vac_s.clone());
                 }
                 Target::IspVac { stage } => {
                     let e = &stages[stage].engine;
-                    stages[stage].engine = Engine::new(
-                        e.thrust_vac_n.clone(),
-                        ThrustCurve::Constant(xi),
-                        e.exit_area_m2,
-                        e.throttle_min,
-                        e.throttle_max,
-                    );
+                    stages[stage].engine =
+                        with_curves(e, e.thrust_vac_n.clone(), ThrustCurve::Constant(xi));
                 }
                 Target::JettisonMass { index } => m.vehicle.jettisonables[index].mass_kg = xi,
                 Target::StartValue { phase } => match &mut m.phases[phase].start {
@@ -478,19 +494,11 @@ impl Start {
                     Trigger::Burnout(_) => return Err(unusable(&v.name, "a burnout has no value")),
                 },
                 Target::Throttle { phase, entry } => m.phases[phase].actions.throttle[entry].1 = xi,
-                Target::LawParam { .. } => continue,
+                Target::LawParam { .. } => {}
             }
-            vehicle_changed |= matches!(
-                v.target,
-                Target::PayloadMass
-                    | Target::DryMass { .. }
-                    | Target::PropellantMass { .. }
-                    | Target::JettisonMass { .. }
-            );
         }
-        if vehicle_changed {
-            m.initial_state.mass_kg = m.vehicle.initial_mass();
-        }
+        // The lift-off mass as the problem builds it, from the (possibly edited) vehicle.
+        m.initial_state.mass_kg = m.vehicle.initial_mass();
         for l in self.laws_at(x) {
             m.phases[l.phase].steering = Some(l.law.steering()?);
         }

@@ -148,10 +148,11 @@ fn start_failed(
     let Some(f) = &problem.formulation else {
         return e.into();
     };
-    let flown = f.design.start(&problem.mission).and_then(|s| {
-        let x = start.unwrap_or_else(|| s.initial());
-        s.mission(&x)
-    });
+    let f = optimizer::started_from(f, start.as_deref());
+    let flown = f
+        .design
+        .start(&problem.mission)
+        .and_then(|s| s.mission(&s.initial()));
     let m = match flown {
         Ok(m) => m,
         Err(_) => problem.mission.clone(),
@@ -194,7 +195,7 @@ pub fn optimization_summary(opt: &Optimum) -> Summary {
     let mut summary = Summary::new(m, &opt.flight);
     let design: serde_json::Map<String, serde_json::Value> = opt
         .shooting
-        .variables
+        .variables()
         .iter()
         .zip(&opt.design)
         .map(|(v, x)| (v.name.clone(), serde_json::json!(x)))

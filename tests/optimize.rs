@@ -382,7 +382,7 @@ fn perturbed_late_phase_variables_resume_the_nominal_flight_with_the_same_bits()
         "phases.stage4_ignition.steering.pitch_deg[0]",
         "phases.stage2_ignition.steering.alpha_deg[2]",
     ] {
-        let i = s.variables.iter().position(|v| v.name == name).unwrap();
+        let i = s.variables().iter().position(|v| v.name == name).unwrap();
         let mut x = x0.clone();
         x[i] += 0.01;
         let (_, resumed) = s.fly(&x).expect("flies");

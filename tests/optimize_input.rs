@@ -275,3 +275,29 @@ fn a_table_left_out_may_be_named_in_any_spelling_of_the_path() {
     );
     assert!(ascent::problem::parse(&text, "lt.toml").is_err());
 }
+
+#[test]
+fn a_scalar_parameter_that_shares_a_table_key_is_one_variable() {
+    // `pitch_deg` is a table of a pitch table but one number of an inertially fixed law: designed
+    // there it is a single variable, named as written, and written back as a number.
+    let t = base();
+    let start = t.find("steering = { law = \"pitch_table\"").unwrap();
+    let end = start + t[start..].find('\n').unwrap();
+    let text = format!(
+        "{}steering = {{ law = \"inertial_fixed\", pitch_deg = 45.0 }}{}",
+        &t[..start],
+        &t[end..]
+    );
+    let p = ascent::problem::parse(&text, "fixed.toml").expect("loads");
+    let f = p.formulation.as_ref().unwrap();
+    assert_eq!(f.design.variables[0].name, "phases.burn.steering.pitch_deg");
+    assert_eq!(f.design.variables.len(), 2);
+    let s = f.design.start(&p.mission).unwrap();
+    let mut x = s.initial();
+    x[0] = 30.0;
+    let written = ascent::problem::optimum_toml(&p.source, &s, &x).expect("writes");
+    assert!(
+        written.contains("law = \"inertial_fixed\", pitch_deg = 30.0 }"),
+        "{written}"
+    );
+}

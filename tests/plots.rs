@@ -404,6 +404,9 @@ fn mass_is_on_a_log_axis_and_altitude_is_over_the_ground() {
     let (m, flight) = v2();
     let plots = by_stem(&plots::flight_svgs(&m, &flight, &[]));
     // The V2 burns from 12.8 t to 4 t: decades are labelled 1eN on a log axis.
-    assert!(plots["mass_vs_time"].has_text("1e4"), "no decade labels on the mass axis");
+    assert!(
+        plots["mass_vs_time"].has_text("1e4"),
+        "no decade labels on the mass axis"
+    );
     assert!(plots["altitude_vs_downrange"].has_text("ground downrange (km)"));
 }

@@ -46,7 +46,7 @@ pub fn sqp_settings(s: &Shooting) -> SqpSettings {
     if let Some(t) = cfg.feasibility_tolerance {
         settings.feas_tol = t;
     }
-    let n = s.variables.len();
+    let n = s.variables().len();
     settings.fd = match cfg.finite_difference {
         fd::FdKind::Forward => fd::FdSettings::forward(),
         fd::FdKind::Central => fd::FdSettings::central(),
@@ -72,6 +72,16 @@ pub struct Options<'a> {
     pub checkpoint_key: u64,
 }
 
+/// `formulation` starting from design `start` (physical units, one value per variable, clamped
+/// to the bounds as any start) instead of the file's, when given.
+pub fn started_from(formulation: &Formulation, start: Option<&[f64]>) -> Formulation {
+    let mut f = formulation.clone();
+    for (v, &xi) in f.design.variables.iter_mut().zip(start.unwrap_or_default()) {
+        v.initial = Some(xi);
+    }
+    f
+}
+
 /// Optimize `formulation` over `mission` (the problem as built, with the file's output sampling).
 pub fn optimize(
     mission: &Mission,
@@ -79,12 +89,7 @@ pub fn optimize(
     options: Options,
 ) -> Result<Optimum, OptimizeError> {
     let start = std::time::Instant::now();
-    let mut f = formulation.clone();
-    if let Some(x) = &options.start {
-        for (v, &xi) in f.design.variables.iter_mut().zip(x) {
-            v.initial = Some(xi);
-        }
-    }
+    let f = started_from(formulation, options.start.as_deref());
     let shooting = Shooting::new(mission, &f)?;
     let mut settings = sqp_settings(&shooting);
     settings.checkpoint = options.checkpoint_dir.map(|d| sqp::CheckpointSettings {
@@ -124,7 +129,7 @@ impl Optimum {
     /// What the objective names, with its unit in the name (`final.mass_kg`).
     pub fn objective_name(&self) -> String {
         match self.shooting.objective.target {
-            formulation::ObjectiveTarget::Design(i) => self.shooting.variables[i].name.clone(),
+            formulation::ObjectiveTarget::Design(i) => self.shooting.variables()[i].name.clone(),
             formulation::ObjectiveTarget::PropellantUsed => "propellant_used_kg".into(),
             formulation::ObjectiveTarget::Final(q) => format!("final.{}", q.name()),
         }
@@ -134,7 +139,7 @@ impl Optimum {
     pub fn payload_kg(&self) -> Option<f64> {
         let designed = self
             .shooting
-            .variables
+            .variables()
             .iter()
             .position(|v| v.target == crate::design::Target::PayloadMass);
         match designed {

@@ -24,7 +24,6 @@ pub struct Shooting {
     /// The starting design on the problem's mission.
     pub start: Start,
     nominal: Mutex<Option<Arc<Nominal>>>,
-    pub variables: Vec<Settled>,
     pub objective: Objective,
     pub terminal: Vec<TerminalConstraint>,
     pub event: Vec<EventConstraint>,
@@ -75,9 +74,8 @@ fn smooth_step(s: f64) -> f64 {
 impl Shooting {
     /// Settle the starting design on `mission` and fly it once (for the default objective scale).
     pub fn new(mission: &Mission, f: &Formulation) -> Result<Shooting, ShootingError> {
-        let start = f.design.start(mission).map_err(ShootingError::Design)?;
+        let start = f.design.start(mission)?;
         let mut shooting = Shooting {
-            variables: start.variables.clone(),
             start,
             nominal: Mutex::new(None),
             objective: f.objective,
@@ -100,6 +98,11 @@ impl Shooting {
         self.start.initial()
     }
 
+    /// The design variables, settled on the mission.
+    pub fn variables(&self) -> &[Settled] {
+        &self.start.variables
+    }
+
     /// The objective in its own unit from the value the SQP sees (scaled, negated to maximize).
     pub fn physical_objective(&self, scaled: f64) -> f64 {
         let sign = if self.objective.maximize { -1.0 } else { 1.0 };
@@ -108,7 +111,7 @@ impl Shooting {
 
     /// The mission flown by design `x`; `every_step` records each integrator step (for path limits).
     pub fn mission(&self, x: &[f64], every_step: bool) -> Result<Mission, ShootingError> {
-        let mut m = self.start.mission(x).map_err(ShootingError::Design)?;
+        let mut m = self.start.mission(x)?;
         if every_step {
             m.output_interval_s = None;
         }
@@ -128,7 +131,7 @@ impl Shooting {
         let resume = nominal.as_ref().and_then(|n| {
             let k = changed
                 .iter()
-                .map(|&i| self.variables[i].first_phase)
+                .map(|&i| self.start.variables[i].first_phase)
                 .min()?;
             n.resumes.iter().find(|r| r.phase == k).map(|r| (n, r))
         });
@@ -256,14 +259,14 @@ impl Shooting {
     /// Physical design from scaled variables.
     pub fn unscale(&self, y: &[f64]) -> Vec<f64> {
         y.iter()
-            .zip(&self.variables)
+            .zip(&self.start.variables)
             .map(|(y, v)| y * v.scale)
             .collect()
     }
 
     pub fn scale(&self, x: &[f64]) -> Vec<f64> {
         x.iter()
-            .zip(&self.variables)
+            .zip(&self.start.variables)
             .map(|(x, v)| x / v.scale)
             .collect()
     }
@@ -271,7 +274,7 @@ impl Shooting {
 
 impl Nlp for Shooting {
     fn num_vars(&self) -> usize {
-        self.variables.len()
+        self.start.variables.len()
     }
 
     fn num_eq(&self) -> usize {
@@ -294,8 +297,16 @@ impl Nlp for Shooting {
 
     fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
         (
-            self.variables.iter().map(|v| v.lower / v.scale).collect(),
-            self.variables.iter().map(|v| v.upper / v.scale).collect(),
+            self.start
+                .variables
+                .iter()
+                .map(|v| v.lower / v.scale)
+                .collect(),
+            self.start
+                .variables
+                .iter()
+                .map(|v| v.upper / v.scale)
+                .collect(),
         )
     }
 

@@ -199,14 +199,6 @@ fn scalar(target: Target, key: String, value: f64, first_phase: usize) -> Resolv
     }
 }
 
-/// Table-valued steering parameters (a vector variable); the others are scalars.
-fn is_table_param(key: &str) -> bool {
-    matches!(
-        key,
-        "pitch_deg" | "alpha_deg" | "time_s" | "altitude_m" | "speed_m_s"
-    )
-}
-
 fn resolve(
     cfg: &ProblemConfig,
     m: &Mission,
@@ -364,16 +356,15 @@ fn resolve(
                     format!("the steering law of phase '{}' has no parameter `{f}`; its parameters are: {}", phase_names[k], names.join(", ")),
                 ));
             };
-            let left_out = *law_left_out && matches!(*pkey, "pitch_deg" | "alpha_deg");
-            let len = if left_out {
-                law.params()[0].1.len()
-            } else {
-                values.len()
+            let table = law.is_table(pkey);
+            let (left_out, len) = match law.table_values() {
+                Some((values_key, knots)) if *law_left_out && values_key == *pkey => (true, knots),
+                _ => (false, values.len()),
             };
             let elements: Vec<usize> = match rest {
-                [] if is_table_param(pkey) => (0..len).collect(),
+                [] if table => (0..len).collect(),
                 [] => vec![0],
-                [Part::Index(j)] if is_table_param(pkey) && *j < len => vec![*j],
+                [Part::Index(j)] if table && *j < len => vec![*j],
                 _ => {
                     return Err(invalid(
                         key,
@@ -392,7 +383,6 @@ fn resolve(
                     designed.len() - 1
                 }
             };
-            let table = is_table_param(pkey);
             let element_key = |j: usize| {
                 if table {
                     format!("phases[{k}].steering.{pkey}[{j}]")
