@@ -366,9 +366,11 @@ fn log_range(values: impl Iterator<Item = f64>) -> (f64, f64) {
     if lo > hi {
         return (LOG_FLOOR, 1.0);
     }
-    let hi = hi.min(1e300);
+    // Beyond this the axis arithmetic (products, padding, ticks) overflows.
+    const BIG: f64 = 1e300;
+    let (lo, hi) = (lo.min(BIG), hi.min(BIG));
     if hi / lo < 10.0 {
-        let mid = (lo * hi).sqrt();
+        let mid = lo.sqrt() * hi.sqrt();
         return ((mid / 10.0).max(LOG_FLOOR / 10.0), mid * 10.0);
     }
     (lo / 2.0, hi * 2.0)
@@ -577,6 +579,8 @@ mod tests {
     #[test]
     fn degenerate_ranges_are_widened() {
         assert_eq!(range(std::iter::empty(), true), (0.0, 1.0));
+        let (a, b) = log_range([1e308, 1e308].into_iter());
+        assert!(a.is_finite() && b.is_finite() && a < b, "{a} {b}");
         let (a, b) = range([5.0, 5.0, f64::NAN].into_iter(), true);
         assert!(a < 5.0 && b > 5.0);
         let (a, b) = log_range([0.0, 0.0].into_iter());
