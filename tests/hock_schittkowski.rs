@@ -487,10 +487,78 @@ fn deterministic_across_thread_counts() {
         pool.install(|| solve(&hs071(), &[1.0; 4], &central(), None).unwrap())
     };
     let one = run(1);
-    let two = run(2);
     assert_eq!(one.status, SqpStatus::Converged);
     assert!(!one.history.is_empty());
-    assert_eq!(bits(&one), bits(&two));
+    for threads in [2, 3] {
+        assert_eq!(bits(&one), bits(&run(threads)), "{threads} threads");
+    }
+}
+
+/// With spare threads the line search flies trials and neighbours ahead; every run of the set
+/// (backtracking, second-order corrections, failed trials) takes the same steps after the same
+/// evaluations as with one thread.
+#[test]
+fn set_is_bit_identical_across_thread_counts() {
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/hock_schittkowski.txt"
+    ))
+    .unwrap();
+    let problems = set::load(&text).unwrap();
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            problems
+                .iter()
+                .map(|p| bits(&solve(p, &p.x0, &SqpSettings::default(), None).unwrap()))
+                .collect::<Vec<_>>()
+        })
+    };
+    let one = run(1);
+    let backtracked = problems
+        .iter()
+        .filter(|p| {
+            let r = solve(*p, &p.x0, &SqpSettings::default(), None).unwrap();
+            r.history.iter().any(|h| h.step > 0.0 && h.step < 1.0)
+        })
+        .count();
+    assert!(backtracked >= 10, "{backtracked} runs backtrack");
+    for threads in [2, 3] {
+        let other = run(threads);
+        for (k, p) in problems.iter().enumerate() {
+            assert_eq!(one[k], other[k], "{} with {threads} threads", p.name);
+        }
+    }
+}
+
+/// Neighbours evaluated ahead give the derivatives bit for bit, counted as if run there; those
+/// of another point are not taken.
+#[test]
+fn derivatives_take_neighbours_evaluated_ahead() {
+    use ascent::optimizer::fd::{derivatives_with, neighbours_ahead};
+    let p = hs071();
+    let (lo, hi) = p.bounds();
+    let settings = FdSettings::central();
+    let x = [1.2, 4.1, 3.9, 1.4];
+    let base = p.evaluate(&x).unwrap();
+    let mut plain = 0;
+    let want = derivatives(&p, &x, &base, &lo, &hi, &settings, &mut plain).unwrap();
+    let mut ahead = neighbours_ahead(&p, &x, &lo, &hi, &settings, 3);
+    assert_eq!(ahead.len(), 3);
+    let elsewhere = [1.3, 4.1, 3.9, 1.4];
+    ahead.extend(neighbours_ahead(&p, &elsewhere, &lo, &hi, &settings, 8));
+    let mut count = 0;
+    let got = derivatives_with(&p, &x, &base, &lo, &hi, &settings, &ahead, &mut count).unwrap();
+    assert_eq!(count, plain);
+    let bits = |d: &ascent::optimizer::fd::Derivatives| {
+        let mut v: Vec<u64> = d.grad.iter().map(|g| g.to_bits()).collect();
+        v.extend(d.jac_eq.iter().chain(d.jac_in.iter()).map(|g| g.to_bits()));
+        v
+    };
+    assert_eq!(bits(&got), bits(&want));
 }
 
 #[test]

@@ -155,7 +155,7 @@ fn flat_earth_pitch_table_optimum_is_the_linear_tangent_law() {
 }
 
 #[test]
-fn minotaur_iterates_are_bit_identical_with_one_and_two_threads() {
+fn minotaur_iterates_are_bit_identical_with_one_two_and_three_threads() {
     // Its later-phase variables resume the nominal flight, whichever thread flew it.
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/minotaur_v_mto.toml");
     let text = std::fs::read_to_string(path)
@@ -169,11 +169,30 @@ fn minotaur_iterates_are_bit_identical_with_one_and_two_threads() {
             .unwrap();
         pool.install(|| optimize_from(&p, None).expect("optimizer runs"))
     };
-    let (one, two) = (run(1), run(2));
     let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    // Every iteration: its numbers, step and evaluations (12 iterations include second-order
+    // corrections and backtracked steps, which spare threads fly ahead).
+    let history = |r: &ascent::optimizer::sqp::SqpResult| {
+        r.history
+            .iter()
+            .map(|h| {
+                let mut v = bits(&[h.objective, h.max_violation, h.kkt, h.step, h.merit]);
+                v.extend([h.evaluations, u64::from(h.corrected)]);
+                v
+            })
+            .collect::<Vec<_>>()
+    };
+    let one = run(1);
     assert_eq!(one.result.iterations, 12);
-    assert_eq!(bits(&one.design), bits(&two.design));
-    assert_eq!(bits(&one.result.ineq), bits(&two.result.ineq));
+    assert!(one.result.history.iter().any(|h| h.corrected));
+    assert!(one.result.history.iter().any(|h| h.step < 1.0));
+    for threads in [2, 3] {
+        let other = run(threads);
+        assert_eq!(bits(&one.design), bits(&other.design), "{threads} threads");
+        assert_eq!(bits(&one.result.ineq), bits(&other.result.ineq));
+        assert_eq!(history(&one.result), history(&other.result));
+        assert_eq!(one.result.evaluations, other.result.evaluations);
+    }
 }
 
 #[test]
@@ -403,6 +422,38 @@ fn perturbed_late_phase_variables_resume_the_nominal_flight_with_the_same_bits()
             full.last().unwrap().point.x.r_m.to_bits()
         );
     }
+}
+
+#[test]
+fn a_design_resumed_from_an_older_kept_flight_flies_the_same_bits() {
+    use ascent::optimizer::shooting::Shooting;
+    let p = problem("minotaur_v_mto.toml");
+    let s = Shooting::new(&p.mission, p.formulation.as_ref().unwrap()).expect("design builds");
+    let x0 = s.initial();
+    // Another design flown from launch after the start: kept too, and newer.
+    let mut other = x0.clone();
+    other[0] += 1.0;
+    s.fly(&other).expect("flies");
+    let i = s
+        .variables()
+        .iter()
+        .position(|v| v.name == "phases.stage4_ignition.steering.pitch_deg[0]")
+        .unwrap();
+    let mut x = x0.clone();
+    x[i] += 0.01;
+    let (_, resumed) = s.fly(&x).expect("flies");
+    let full = ascent::mission::fly(&s.mission(&x, true).unwrap());
+    assert_eq!(resumed.records.len(), full.records.len());
+    for (a, b) in resumed.records.iter().zip(&full.records) {
+        assert_eq!(a.point.t.to_bits(), b.point.t.to_bits());
+        for k in 0..5 {
+            assert_eq!(
+                a.point.x.component(k).to_bits(),
+                b.point.x.component(k).to_bits()
+            );
+        }
+    }
+    assert_eq!(resumed.events, full.events);
 }
 
 #[test]

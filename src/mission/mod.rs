@@ -241,18 +241,26 @@ pub struct Resume {
     peaks: Peaks,
 }
 
+impl Resume {
+    /// The flight's records before the phase starts.
+    pub fn records(&self) -> usize {
+        self.records
+    }
+}
+
 /// Fly the mission from launch to its end.
 pub fn fly(m: &Mission) -> Flight {
-    let mut run = Runner::new(m, false);
+    let mut run = Runner::new(m, false, 0);
     run.start_phase(0);
     run.fly();
     run.finish()
 }
 
 /// Fly from launch and keep a [`Resume`] point at the start of every phase after the first
-/// (`resumes[k - 1]` is phase k's).
-pub fn fly_recording(m: &Mission) -> (Flight, Vec<Resume>) {
-    let mut run = Runner::new(m, true);
+/// (`resumes[k - 1]` is phase k's). `rows`: the records expected, if known (a similar flight's),
+/// so that the buffers are sized once instead of growing.
+pub fn fly_recording(m: &Mission, rows: usize) -> (Flight, Vec<Resume>) {
+    let mut run = Runner::new(m, true, rows);
     run.start_phase(0);
     run.fly();
     let resumes = run.resumes.take().unwrap_or_default();
@@ -262,10 +270,14 @@ pub fn fly_recording(m: &Mission) -> (Flight, Vec<Resume>) {
 /// Fly `m` from `from`, a resume point of `nominal`: a flight of a mission identical to `m`
 /// before phase `from.phase` starts. Bit-identical to flying `m` from launch.
 pub fn fly_resumed(m: &Mission, nominal: &Flight, from: &Resume) -> Flight {
-    let mut run = Runner::new(m, false);
+    let mut run = Runner::new(m, false, expected_rows(nominal.records.len()));
     run.s = from.state.clone();
-    run.flight.records = nominal.records[..from.records].to_vec();
-    run.flight.downrange_m = nominal.downrange_m[..from.records].to_vec();
+    run.flight
+        .records
+        .extend_from_slice(&nominal.records[..from.records]);
+    run.flight
+        .downrange_m
+        .extend_from_slice(&nominal.downrange_m[..from.records]);
     run.flight.events = nominal.events[..from.events].to_vec();
     run.flight.peaks = from.peaks;
     run.flight.phase_start_delta_v_m_s = nominal.phase_start_delta_v_m_s[..from.phase].to_vec();
@@ -274,6 +286,11 @@ pub fn fly_resumed(m: &Mission, nominal: &Flight, from: &Resume) -> Flight {
         run.fly_phases();
     }
     run.finish()
+}
+
+/// Buffer rows for a flight like one of `rows` records: a little more, as designs differ.
+pub fn expected_rows(rows: usize) -> usize {
+    rows + rows / 8 + 16
 }
 
 /// Most rows a flight sampled at `output.interval_s` may write.

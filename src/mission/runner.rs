@@ -47,10 +47,13 @@ pub(super) struct Runner<'m> {
     pub(super) flight: Flight,
     /// Filled when recording: the state just before each phase (after the first) starts.
     pub(super) resumes: Option<Vec<Resume>>,
+    /// A segment's rows before they are recorded (kept from segment to segment).
+    rows: Vec<Point>,
 }
 
 impl<'m> Runner<'m> {
-    pub(super) fn new(m: &'m Mission, record_resumes: bool) -> Runner<'m> {
+    /// A runner whose buffers hold `rows` records before they grow.
+    pub(super) fn new(m: &'m Mission, record_resumes: bool, rows: usize) -> Runner<'m> {
         let first = &m.phases[0];
         Runner {
             m,
@@ -81,14 +84,15 @@ impl<'m> Runner<'m> {
             flight: Flight {
                 status: Status::Completed,
                 reason: String::new(),
-                records: Vec::new(),
+                records: Vec::with_capacity(rows),
                 events: Vec::new(),
-                downrange_m: Vec::new(),
+                downrange_m: Vec::with_capacity(rows),
                 propellant_used_kg: 0.0,
                 peaks: Peaks::default(),
                 phase_start_delta_v_m_s: Vec::new(),
             },
             resumes: record_resumes.then(Vec::new),
+            rows: Vec::with_capacity(rows),
         }
     }
 
@@ -611,6 +615,7 @@ impl<'m> Runner<'m> {
             }
         }
         // (After a hold on the pad, the segment's engines are timed from the lift-off.)
+        let mut rows = std::mem::take(&mut self.rows);
         let seg = self.segment();
         let surface = m.env.earth.reference_radius();
         let impact = |t: f64, x: &State| seg.forces(t, x).altitude_m - m.impact_altitude_m;
@@ -668,7 +673,7 @@ impl<'m> Runner<'m> {
         let mut settings = self.s.settings;
         settings.max_steps = self.s.steps_left;
         let interval = m.output_interval_s;
-        let mut rows: Vec<Point> = Vec::new();
+        rows.clear();
         // Between output samples the peaks are still taken at every step.
         let mut peaks = self.flight.peaks;
         let max_rows = MAX_OUTPUT_ROWS.saturating_sub(self.flight.records.len());
@@ -756,9 +761,10 @@ impl<'m> Runner<'m> {
             rows.push(seg.point(outcome.t, &outcome.x));
         }
         self.flight.peaks = peaks;
-        for p in rows {
+        for p in rows.drain(..) {
             self.record(p);
         }
+        self.rows = rows;
         self.s.steps_left = self.s.steps_left.saturating_sub(outcome.steps);
         self.s.t = outcome.t;
         self.s.x = outcome.x;

@@ -8,10 +8,12 @@
 //! one-sided second-order formula for central differences).
 
 use nalgebra::DMatrix;
-use rayon::prelude::*;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
+
 use serde::{Deserialize, Serialize};
 
-use super::nlp::{evaluate_checked, EvalError, Evaluation, Nlp};
+use super::nlp::{evaluate_neighbour_checked, EvalError, Evaluation, Nlp};
 
 /// Difference formula.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -220,10 +222,126 @@ fn stencil(kind: FdKind, x_i: f64, h: f64, lo: f64, hi: f64) -> Stencil {
     }
 }
 
+/// A finite-difference neighbour evaluated ahead of its derivatives: `x` with `x[index]` set
+/// to `value`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Neighbour {
+    pub x: Vec<f64>,
+    pub index: usize,
+    pub value: f64,
+    pub result: Result<Evaluation, EvalError>,
+}
+
+impl Neighbour {
+    fn is(&self, x: &[f64], index: usize, value: f64) -> bool {
+        self.index == index
+            && self.value.to_bits() == value.to_bits()
+            && self.x.len() == x.len()
+            && self
+                .x
+                .iter()
+                .zip(x)
+                .all(|(a, b)| a.to_bits() == b.to_bits())
+    }
+}
+
+fn stencils(x: &[f64], lower: &[f64], upper: &[f64], settings: &FdSettings) -> Vec<Stencil> {
+    (0..x.len())
+        .map(|i| {
+            stencil(
+                settings.kind,
+                x[i],
+                settings.step(i, x[i]),
+                lower[i],
+                upper[i],
+            )
+        })
+        .collect()
+}
+
+/// The perturbed points `(index, offset)` of the derivatives at `x`, in index order.
+fn tasks(stencils: &[Stencil]) -> Vec<(usize, f64)> {
+    stencils
+        .iter()
+        .enumerate()
+        .flat_map(|(i, s)| s.offsets.iter().map(move |&t| (i, t)))
+        .collect()
+}
+
+/// `f` of each of `0..costs.len()`, the costliest started first, each by whichever thread
+/// is free (list scheduling, longest first); the results in index order.
+fn longest_first<T: Send>(costs: &[f64], f: impl Fn(usize) -> T + Sync) -> Vec<T> {
+    let mut order: Vec<usize> = (0..costs.len()).collect();
+    order.sort_by(|&a, &b| costs[b].total_cmp(&costs[a]));
+    let next = AtomicUsize::new(0);
+    let slots: Vec<Mutex<Option<T>>> = order.iter().map(|_| Mutex::new(None)).collect();
+    let work = || {
+        while let Some(&i) = order.get(next.fetch_add(1, Ordering::Relaxed)) {
+            let value = f(i);
+            *slots[i].lock().unwrap_or_else(|e| e.into_inner()) = Some(value);
+        }
+    };
+    let workers = rayon::current_num_threads().min(order.len());
+    if workers > 1 {
+        rayon::scope(|s| {
+            for _ in 0..workers {
+                s.spawn(|_| work());
+            }
+        });
+    } else {
+        work();
+    }
+    slots
+        .into_iter()
+        .map(|m| {
+            m.into_inner()
+                .unwrap_or_else(|e| e.into_inner())
+                .expect("every task ran")
+        })
+        .collect()
+}
+
+/// The first `count` neighbours the derivatives at `x` would start (the costliest), evaluated
+/// in parallel; [`derivatives_with`] takes them instead of evaluating them again.
+pub fn neighbours_ahead<P: Nlp + ?Sized>(
+    problem: &P,
+    x: &[f64],
+    lower: &[f64],
+    upper: &[f64],
+    settings: &FdSettings,
+    count: usize,
+) -> Vec<Neighbour> {
+    if settings.validate(x.len()).is_err() || lower.len() != x.len() || upper.len() != x.len() {
+        return Vec::new();
+    }
+    let all = tasks(&stencils(x, lower, upper, settings));
+    let cost: Vec<f64> = all
+        .iter()
+        .map(|&(i, _)| problem.neighbour_cost(i))
+        .collect();
+    let mut order: Vec<usize> = (0..all.len()).collect();
+    order.sort_by(|&a, &b| cost[b].total_cmp(&cost[a]));
+    order.truncate(count);
+    let tasks: Vec<(usize, f64)> = order.iter().map(|&k| all[k]).collect();
+    let costs: Vec<f64> = order.iter().map(|&k| cost[k]).collect();
+    longest_first(&costs, |k| {
+        let (index, t) = tasks[k];
+        let mut xp = x.to_vec();
+        xp[index] = x[index] + t;
+        Neighbour {
+            x: x.to_vec(),
+            index,
+            value: xp[index],
+            result: evaluate_neighbour_checked(problem, &xp),
+        }
+    })
+}
+
 /// Gradient and Jacobians at `x` (inside `[lower, upper]`), `base` being the
-/// evaluation at `x`. All perturbed evaluations run in parallel and are combined
-/// in index order, so the result does not depend on the number of threads.
-/// `evaluations` is increased by the number of perturbed evaluations run.
+/// evaluation at `x`. All perturbed evaluations run in parallel, the costliest
+/// ([`Nlp::neighbour_cost`]) first, and are combined in index order, so the result
+/// does not depend on the number of threads. `evaluations` is increased by the
+/// number of perturbed evaluations run.
 pub fn derivatives<P: Nlp + ?Sized>(
     problem: &P,
     x: &[f64],
@@ -231,6 +349,22 @@ pub fn derivatives<P: Nlp + ?Sized>(
     lower: &[f64],
     upper: &[f64],
     settings: &FdSettings,
+    evaluations: &mut u64,
+) -> Result<Derivatives, FdError> {
+    derivatives_with(problem, x, base, lower, upper, settings, &[], evaluations)
+}
+
+/// [`derivatives`], taking the neighbours in `ahead` (from [`neighbours_ahead`]) instead of
+/// evaluating them again; they count as evaluations as if run here.
+#[allow(clippy::too_many_arguments)]
+pub fn derivatives_with<P: Nlp + ?Sized>(
+    problem: &P,
+    x: &[f64],
+    base: &Evaluation,
+    lower: &[f64],
+    upper: &[f64],
+    settings: &FdSettings,
+    ahead: &[Neighbour],
     evaluations: &mut u64,
 ) -> Result<Derivatives, FdError> {
     let n = x.len();
@@ -251,29 +385,35 @@ pub fn derivatives<P: Nlp + ?Sized>(
             base.ineq.len()
         )));
     }
-    let mut stencils: Vec<Stencil> = (0..n)
-        .map(|i| {
-            stencil(
-                settings.kind,
-                x[i],
-                settings.step(i, x[i]),
-                lower[i],
-                upper[i],
-            )
-        })
-        .collect();
+    let mut stencils = stencils(x, lower, upper, settings);
     let perturbed = |i: usize, t: f64| {
         let mut xp = x.to_vec();
         xp[i] = x[i] + t;
-        evaluate_checked(problem, &xp)
+        evaluate_neighbour_checked(problem, &xp)
     };
-    let tasks: Vec<(usize, f64)> = stencils
+    let tasks = tasks(&stencils);
+    let known: Vec<Option<&Neighbour>> = tasks
         .iter()
-        .enumerate()
-        .flat_map(|(i, s)| s.offsets.iter().map(move |&t| (i, t)))
+        .map(|&(i, t)| ahead.iter().find(|a| a.is(x, i, x[i] + t)))
         .collect();
-    let results: Vec<Result<Evaluation, EvalError>> =
-        tasks.par_iter().map(|&(i, t)| perturbed(i, t)).collect();
+    let costs: Vec<f64> = tasks
+        .iter()
+        .zip(&known)
+        .map(|(&(i, _), k)| {
+            if k.is_some() {
+                0.0
+            } else {
+                problem.neighbour_cost(i)
+            }
+        })
+        .collect();
+    let results: Vec<Result<Evaluation, EvalError>> = longest_first(&costs, |k| {
+        let (i, t) = tasks[k];
+        match known[k] {
+            Some(a) => a.result.clone(),
+            None => perturbed(i, t),
+        }
+    });
     *evaluations += tasks.len() as u64;
 
     // Per variable; a variable whose perturbation failed (a flight that no longer reaches

@@ -14,6 +14,18 @@ pub trait Nlp: Sync {
     /// One evaluation gives objective and all constraints (a trajectory is flown
     /// once for all of them).
     fn evaluate(&self, x: &[f64]) -> Result<Evaluation, EvalError>;
+    /// Evaluates `x`, a finite-difference neighbour (one variable moved) of a point: the same
+    /// values as [`Nlp::evaluate`], but a problem that keeps work from its evaluations for later
+    /// ones does not keep a neighbour's.
+    fn evaluate_neighbour(&self, x: &[f64]) -> Result<Evaluation, EvalError> {
+        self.evaluate(x)
+    }
+    /// Estimated cost of a neighbour of the last evaluated point that moves variable `index`,
+    /// relative to a whole evaluation: finite differences start the costliest first.
+    fn neighbour_cost(&self, index: usize) -> f64 {
+        let _ = index;
+        1.0
+    }
 }
 
 impl<T: Nlp + ?Sized> Nlp for &T {
@@ -31,6 +43,12 @@ impl<T: Nlp + ?Sized> Nlp for &T {
     }
     fn evaluate(&self, x: &[f64]) -> Result<Evaluation, EvalError> {
         (**self).evaluate(x)
+    }
+    fn evaluate_neighbour(&self, x: &[f64]) -> Result<Evaluation, EvalError> {
+        (**self).evaluate_neighbour(x)
+    }
+    fn neighbour_cost(&self, index: usize) -> f64 {
+        (**self).neighbour_cost(index)
     }
 }
 
@@ -67,7 +85,22 @@ pub enum EvalError {
 /// Evaluates `problem` at `x` and checks that the answer has the declared sizes
 /// and only finite values (a NaN or wrong length is a failed evaluation).
 pub fn evaluate_checked<P: Nlp + ?Sized>(problem: &P, x: &[f64]) -> Result<Evaluation, EvalError> {
-    let eval = problem.evaluate(x)?;
+    checked(problem, problem.evaluate(x))
+}
+
+/// [`evaluate_checked`] for a finite-difference neighbour ([`Nlp::evaluate_neighbour`]).
+pub fn evaluate_neighbour_checked<P: Nlp + ?Sized>(
+    problem: &P,
+    x: &[f64],
+) -> Result<Evaluation, EvalError> {
+    checked(problem, problem.evaluate_neighbour(x))
+}
+
+fn checked<P: Nlp + ?Sized>(
+    problem: &P,
+    eval: Result<Evaluation, EvalError>,
+) -> Result<Evaluation, EvalError> {
+    let eval = eval?;
     let (m_eq, m_in) = (problem.num_eq(), problem.num_ineq());
     if eval.eq.len() != m_eq || eval.ineq.len() != m_in {
         return Err(EvalError::Failed(format!(

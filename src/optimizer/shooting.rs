@@ -11,7 +11,7 @@ use crate::design::{Settled, Start};
 use crate::mission::{self, Flight, Mission, Status};
 use std::sync::{Arc, Mutex};
 
-/// The last flight flown from launch, with its resume points.
+/// A flight flown from launch, with its resume points.
 #[derive(Debug)]
 struct Nominal {
     design: Vec<f64>,
@@ -23,7 +23,8 @@ struct Nominal {
 pub struct Shooting {
     /// The starting design on the problem's mission.
     pub start: Start,
-    nominal: Mutex<Option<Arc<Nominal>>>,
+    /// The last flights flown from launch (but finite-difference neighbours'), newest last.
+    nominals: Mutex<Vec<Arc<Nominal>>>,
     pub objective: Objective,
     pub terminal: Vec<TerminalConstraint>,
     pub event: Vec<EventConstraint>,
@@ -32,6 +33,10 @@ pub struct Shooting {
     objective_scale: f64,
     pub settings: Settings,
 }
+
+/// Flights kept to resume from: with spare threads a line search flies two trial points at
+/// once, and the one accepted need not be the newest.
+const KEPT_FLIGHTS: usize = 4;
 
 /// What a shooting evaluation can report besides numbers.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -77,7 +82,7 @@ impl Shooting {
         let start = f.design.start(mission)?;
         let mut shooting = Shooting {
             start,
-            nominal: Mutex::new(None),
+            nominals: Mutex::new(Vec::new()),
             objective: f.objective,
             terminal: f.terminal.clone(),
             event: f.event.clone(),
@@ -118,32 +123,44 @@ impl Shooting {
         Ok(m)
     }
 
-    /// Fly design `x`. A design that differs from the last flight flown from launch only in
-    /// variables of later phases resumes that flight where the first of them takes effect.
+    /// Fly design `x`. A design that differs from a kept flight (one of the last flown from
+    /// launch) only in variables of later phases resumes it where the first of them takes effect.
     pub fn fly(&self, x: &[f64]) -> Result<(Mission, Flight), ShootingError> {
+        self.fly_as(x, true)
+    }
+
+    /// [`Shooting::fly`]; a flight from launch is kept to resume from if `keep`.
+    fn fly_as(&self, x: &[f64], keep: bool) -> Result<(Mission, Flight), ShootingError> {
         let m = self.mission(x, true)?;
-        let nominal = self.nominal.lock().ok().and_then(|n| n.clone());
-        let changed: Vec<usize> = nominal.as_ref().map_or(Vec::new(), |n| {
+        let kept: Vec<Arc<Nominal>> = self.nominals.lock().map(|n| n.clone()).unwrap_or_default();
+        // The first phase whose inputs differ from kept flight `n`'s (`None`: the same design).
+        let first_change = |n: &Nominal| {
             (0..x.len())
                 .filter(|&i| x[i].to_bits() != n.design[i].to_bits())
-                .collect()
-        });
-        let resume = nominal.as_ref().and_then(|n| {
-            let k = changed
-                .iter()
-                .map(|&i| self.start.variables[i].first_phase)
-                .min()?;
-            n.resumes.iter().find(|r| r.phase == k).map(|r| (n, r))
-        });
-        let flight = match (resume, &nominal) {
-            (Some((n, r)), _) => mission::fly_resumed(&m, &n.flight, r),
-            (None, Some(n)) if changed.is_empty() => n.flight.clone(),
-            (None, _) => {
-                let (flight, resumes) = mission::fly_recording(&m);
-                // A finite-difference perturbation (one variable changed) keeps the nominal.
-                let perturbation = nominal.is_some() && changed.len() == 1;
-                if let (false, Ok(mut slot)) = (perturbation, self.nominal.lock()) {
-                    *slot = Some(Arc::new(Nominal {
+                .map(|i| self.start.variables[i].first_phase)
+                .min()
+        };
+        if let Some(n) = kept.iter().rev().find(|n| first_change(n).is_none()) {
+            return Self::completed(m, n.flight.clone());
+        }
+        // The kept flight that resumes latest (the newest of equals).
+        let resume = kept
+            .iter()
+            .filter_map(|n| {
+                let k = first_change(n)?;
+                n.resumes.iter().find(|r| r.phase == k).map(|r| (k, n, r))
+            })
+            .max_by_key(|&(k, _, _)| k);
+        let flight = match resume {
+            Some((_, n, r)) => mission::fly_resumed(&m, &n.flight, r),
+            None => {
+                let rows = kept.last().map_or(0, |n| n.flight.records.len());
+                let (flight, resumes) = mission::fly_recording(&m, mission::expected_rows(rows));
+                if let (true, Ok(mut list)) = (keep, self.nominals.lock()) {
+                    if list.len() == KEPT_FLIGHTS {
+                        list.remove(0);
+                    }
+                    list.push(Arc::new(Nominal {
                         design: x.to_vec(),
                         flight: flight.clone(),
                         resumes,
@@ -152,6 +169,11 @@ impl Shooting {
                 flight
             }
         };
+        Self::completed(m, flight)
+    }
+
+    /// The mission and its flight, if it completed.
+    fn completed(m: Mission, flight: Flight) -> Result<(Mission, Flight), ShootingError> {
         if flight.status != Status::Completed {
             return Err(ShootingError::Flight(format!(
                 "flight {}: {}",
@@ -164,7 +186,12 @@ impl Shooting {
 
     /// Unscaled objective value, equality and inequality constraints (scaled to order one).
     pub fn evaluate_physical(&self, x: &[f64]) -> Result<(f64, Vec<f64>, Vec<f64>), ShootingError> {
-        let (m, flight) = self.fly(x)?;
+        self.values(x, true)
+    }
+
+    /// [`Shooting::evaluate_physical`]; its flight is kept to resume from if `keep`.
+    fn values(&self, x: &[f64], keep: bool) -> Result<(f64, Vec<f64>, Vec<f64>), ShootingError> {
+        let (m, flight) = self.fly_as(x, keep)?;
         let surface = m.env.earth.reference_radius();
         let last = flight
             .last()
@@ -311,8 +338,30 @@ impl Nlp for Shooting {
     }
 
     fn evaluate(&self, y: &[f64]) -> Result<Evaluation, EvalError> {
+        self.scaled(y, true)
+    }
+
+    fn evaluate_neighbour(&self, y: &[f64]) -> Result<Evaluation, EvalError> {
+        self.scaled(y, false)
+    }
+
+    /// The share of the newest kept flight after the phase variable `index` first changes.
+    fn neighbour_cost(&self, index: usize) -> f64 {
+        let k = self.start.variables[index].first_phase;
+        let newest = self.nominals.lock().ok().and_then(|n| n.last().cloned());
+        let share = newest.and_then(|n| {
+            let total = n.flight.records.len();
+            let r = n.resumes.iter().find(|r| r.phase == k)?;
+            Some(total.saturating_sub(r.records()) as f64 / total.max(1) as f64)
+        });
+        share.unwrap_or(1.0)
+    }
+}
+
+impl Shooting {
+    fn scaled(&self, y: &[f64], keep: bool) -> Result<Evaluation, EvalError> {
         let (f, eq, ineq) = self
-            .evaluate_physical(&self.unscale(y))
+            .values(&self.unscale(y), keep)
             .map_err(|e| EvalError::Failed(e.to_string()))?;
         let sign = if self.objective.maximize { -1.0 } else { 1.0 };
         Ok(Evaluation {

@@ -4,7 +4,7 @@ use argmin::core::{ArgminError, Error, Problem, Solver, State, TerminationReason
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
-use super::super::fd::{derivatives, Derivatives, FdError, FdKind, FdSettings};
+use super::super::fd::{derivatives_with, Derivatives, FdError, FdKind, FdSettings, Neighbour};
 use super::super::nlp::{evaluate_checked, EvalError, Evaluation, Nlp};
 use super::history::IterRecord;
 use super::line_search::{Accepted, LineSearch};
@@ -67,6 +67,13 @@ pub struct Sqp {
     #[serde(default)]
     pub(super) short_steps: u32,
     pub(super) evaluations: u64,
+    /// Neighbours of trial points flown on spare threads while the trial was, for the
+    /// derivatives at the one accepted.
+    #[serde(skip)]
+    pub(super) ahead: Vec<Neighbour>,
+    /// The last line search accepted a backtracked step (it guides what is flown ahead).
+    #[serde(skip)]
+    pub(super) backtracked: bool,
     /// One record per iteration (checkpointed with the solver, so a resumed
     /// run keeps the whole history).
     pub(super) history: Vec<IterRecord>,
@@ -96,6 +103,8 @@ impl Sqp {
             quiet_steps: 0,
             short_steps: 0,
             evaluations: 0,
+            ahead: Vec::new(),
+            backtracked: false,
             history: Vec::new(),
             status: None,
             message: String::new(),
@@ -158,9 +167,12 @@ impl Sqp {
         eval: &Evaluation,
     ) -> Result<Result<Derivatives, FdError>, Error> {
         let mut count = 0;
+        let ahead = std::mem::take(&mut self.ahead);
         let (lower, upper, fd) = (&self.lower, &self.upper, &self.fd);
         let result = problem.problem("derivatives", |p| {
-            Ok(derivatives(p, x, eval, lower, upper, fd, &mut count))
+            Ok(derivatives_with(
+                p, x, eval, lower, upper, fd, &ahead, &mut count,
+            ))
         })?;
         self.evaluations += count;
         Ok(result)

@@ -4,7 +4,8 @@
 use argmin::core::{Error, Problem};
 use nalgebra::{DMatrix, DVector};
 
-use super::super::nlp::{Evaluation, Nlp};
+use super::super::fd::neighbours_ahead;
+use super::super::nlp::{evaluate_checked, EvalError, Evaluation, Nlp};
 use super::driver::Sqp;
 use super::qp::{clamp_to_bounds, solve_qp, Iterate};
 
@@ -18,6 +19,13 @@ impl Sqp {
     /// second-order correction is tried first against the Maratos effect
     /// (Nocedal & Wright, sections 15.5-15.6 and 18.3): the QP is re-solved with
     /// the constraints' constants c(x + d) - J d.
+    ///
+    /// With more than one thread some trials are flown ahead, beside the one the
+    /// search needs: the backtracked step beside the corrected one (or the step
+    /// after it, if flown already); after a search that backtracked, the step
+    /// [`GUESSED_STEP`] beside the full one; neighbours of a lone trial beside it.
+    /// The search takes trials in the serial order and counts only those it takes,
+    /// so it accepts the same step after the same evaluations whatever the threads.
     pub(super) fn line_search<P: Nlp>(
         &mut self,
         problem: &mut Problem<P>,
@@ -25,8 +33,12 @@ impl Sqp {
         search: &LineSearch<'_>,
     ) -> Result<Result<Accepted, String>, Error> {
         let (merit0, slope) = (search.merit0, search.slope);
+        let spare = rayon::current_num_threads() > 1;
+        let guess = std::mem::take(&mut self.backtracked) && spare;
         let mut alpha = 1.0;
         let mut last_failure: Option<String> = None;
+        let mut flown: Vec<Flown> = Vec::new();
+        self.ahead.clear();
         loop {
             if alpha < self.settings.min_step {
                 let mut reason = format!(
@@ -39,44 +51,145 @@ impl Sqp {
                 return Ok(Err(reason));
             }
             let xt = self.trial_point(cur, search.d, alpha);
-            match self.evaluate(problem, &xt)? {
+            let evaluated = match flown.iter().position(|f| f.alpha == alpha) {
+                Some(k) => {
+                    self.count_evaluation(problem);
+                    flown.swap_remove(k).eval
+                }
+                None if alpha == 1.0 && guess && GUESSED_STEP >= self.settings.min_step => {
+                    let xg = self.trial_point(cur, search.d, GUESSED_STEP);
+                    let (e, g) = self.evaluate_pair(problem, &xt, &xg)?;
+                    flown.push(Flown {
+                        alpha: GUESSED_STEP,
+                        eval: g,
+                    });
+                    e
+                }
+                None => self.evaluate_trial(problem, &xt)?,
+            };
+            let et = match evaluated {
                 Err(e) => {
                     last_failure = Some(format!("at step {alpha:.3e}: {e}"));
                     alpha *= 0.5;
+                    continue;
                 }
-                Ok(et) => {
-                    let mt = self.merit(&et);
-                    if mt <= merit0 + self.settings.armijo * alpha * slope {
-                        return Ok(Ok(Accepted {
-                            x: xt,
-                            eval: et,
-                            merit: mt,
-                            alpha,
-                            corrected: false,
-                        }));
-                    }
-                    if alpha == 1.0 && search.second_order_correction {
-                        if let Some(a) = self.corrected_step(problem, cur, search, &et)? {
-                            return Ok(Ok(a));
-                        }
-                    }
-                    // Safeguarded quadratic interpolation (Nocedal & Wright, 3.5).
-                    let curvature = mt - merit0 - slope * alpha;
-                    let trial = -slope * alpha * alpha / (2.0 * curvature);
-                    alpha = trial.clamp(0.1 * alpha, 0.5 * alpha);
+                Ok(et) => et,
+            };
+            let next = match self.judge(search, alpha, &et) {
+                Judged::Accepted(merit) => {
+                    self.backtracked = alpha < 1.0;
+                    return Ok(Ok(Accepted {
+                        x: xt,
+                        eval: et,
+                        merit,
+                        alpha,
+                        corrected: false,
+                    }));
+                }
+                Judged::Next(next) => next,
+            };
+            if alpha == 1.0 && search.second_order_correction {
+                let beside = spare
+                    .then(|| self.step_after_flown(search, next, &flown))
+                    .flatten();
+                let xb = beside.map(|b| self.trial_point(cur, search.d, b));
+                let (corrected, back) = self.corrected_step(problem, cur, search, &et, xb)?;
+                if let Some(a) = corrected {
+                    return Ok(Ok(a));
+                }
+                if let (Some(alpha), Some(eval)) = (beside, back) {
+                    flown.push(Flown { alpha, eval });
                 }
             }
+            alpha = next;
         }
     }
 
-    /// The second-order-corrected full step, if it gives sufficient decrease.
+    /// Whether the trial at step `alpha` is accepted, with its merit, or else the step to try
+    /// next by safeguarded quadratic interpolation (Nocedal & Wright, 3.5).
+    fn judge(&self, search: &LineSearch<'_>, alpha: f64, et: &Evaluation) -> Judged {
+        let (merit0, slope) = (search.merit0, search.slope);
+        let mt = self.merit(et);
+        if mt <= merit0 + self.settings.armijo * alpha * slope {
+            return Judged::Accepted(mt);
+        }
+        let curvature = mt - merit0 - slope * alpha;
+        let trial = -slope * alpha * alpha / (2.0 * curvature);
+        Judged::Next(trial.clamp(0.1 * alpha, 0.5 * alpha))
+    }
+
+    /// The step to fly beside the correction: `next`, or if that was flown ahead and is
+    /// rejected, the step after it (`None` if that is accepted or below the smallest step).
+    fn step_after_flown(&self, search: &LineSearch<'_>, next: f64, flown: &[Flown]) -> Option<f64> {
+        let step = match flown.iter().find(|f| f.alpha == next).map(|f| &f.eval) {
+            None => next,
+            Some(Err(_)) => 0.5 * next,
+            Some(Ok(e)) => match self.judge(search, next, e) {
+                Judged::Accepted(_) => return None,
+                Judged::Next(after) => after,
+            },
+        };
+        (step >= self.settings.min_step).then_some(step)
+    }
+
+    /// Evaluates trial point `x`; spare threads meanwhile evaluate the neighbours of `x`
+    /// the derivatives there would start first.
+    fn evaluate_trial<P: Nlp>(
+        &mut self,
+        problem: &mut Problem<P>,
+        x: &[f64],
+    ) -> Result<Result<Evaluation, EvalError>, Error> {
+        let spare = rayon::current_num_threads().saturating_sub(1);
+        if spare == 0 {
+            return self.evaluate(problem, x);
+        }
+        self.evaluations += 1;
+        let (lower, upper, fd) = (&self.lower, &self.upper, &self.fd);
+        let (eval, ahead) = problem.problem("evaluate", |p| {
+            Ok(rayon::join(
+                || evaluate_checked(p, x),
+                || neighbours_ahead(p, x, lower, upper, fd, spare),
+            ))
+        })?;
+        self.ahead.extend(ahead);
+        Ok(eval)
+    }
+
+    /// Evaluates `x` and, beside it, `ahead` (not counted: [`Sqp::count_evaluation`] counts
+    /// it when the search takes it).
+    #[allow(clippy::type_complexity)]
+    fn evaluate_pair<P: Nlp>(
+        &mut self,
+        problem: &mut Problem<P>,
+        x: &[f64],
+        ahead: &[f64],
+    ) -> Result<(Result<Evaluation, EvalError>, Result<Evaluation, EvalError>), Error> {
+        self.evaluations += 1;
+        problem.problem("evaluate", |p| {
+            Ok(rayon::join(
+                || evaluate_checked(p, x),
+                || evaluate_checked(p, ahead),
+            ))
+        })
+    }
+
+    /// Counts an evaluation made ahead, when it is used.
+    fn count_evaluation<P>(&mut self, problem: &mut Problem<P>) {
+        self.evaluations += 1;
+        *problem.counts.entry("evaluate").or_insert(0) += 1;
+    }
+
+    /// The second-order-corrected full step, if it gives sufficient decrease; and the
+    /// evaluation of `backtracked`, flown alongside it when given and the correction is tried.
+    #[allow(clippy::type_complexity)]
     fn corrected_step<P: Nlp>(
         &mut self,
         problem: &mut Problem<P>,
         cur: &Iterate,
         search: &LineSearch<'_>,
         full: &Evaluation,
-    ) -> Result<Option<Accepted>, Error> {
+        backtracked: Option<Vec<f64>>,
+    ) -> Result<(Option<Accepted>, Option<Result<Evaluation, EvalError>>), Error> {
         let shift = |c: &[f64], jac: &DMatrix<f64>| -> Vec<f64> {
             (DVector::from_column_slice(c) - jac * search.d)
                 .iter()
@@ -93,22 +206,29 @@ impl Sqp {
             &self.upper,
             None,
         ) else {
-            return Ok(None);
+            return Ok((None, None));
         };
         let xt = self.trial_point(cur, &qp.d, 1.0);
-        let Ok(et) = self.evaluate(problem, &xt)? else {
-            return Ok(None);
+        let (corrected, back) = match &backtracked {
+            Some(xb) => {
+                let (et, eb) = self.evaluate_pair(problem, &xt, xb)?;
+                (et, Some(eb))
+            }
+            None => (self.evaluate_trial(problem, &xt)?, None),
+        };
+        let Ok(et) = corrected else {
+            return Ok((None, back));
         };
         let mt = self.merit(&et);
-        Ok(
+        let accepted =
             (mt <= search.merit0 + self.settings.armijo * search.slope).then_some(Accepted {
                 x: xt,
                 eval: et,
                 merit: mt,
                 alpha: 1.0,
                 corrected: true,
-            }),
-        )
+            });
+        Ok((accepted, back))
     }
 
     /// x + alpha d, kept exactly inside the bounds.
@@ -122,6 +242,22 @@ impl Sqp {
         clamp_to_bounds(&mut xt, &self.lower, &self.upper);
         xt
     }
+}
+
+/// The step flown beside the full one after a search that backtracked: the safeguard's
+/// lower end at the full step, which a full step whose merit rose far gives.
+const GUESSED_STEP: f64 = 0.1;
+
+/// A trial flown ahead of the search, with its step.
+struct Flown {
+    alpha: f64,
+    eval: Result<Evaluation, EvalError>,
+}
+
+/// A trial judged: accepted with its merit, or the step to try next.
+enum Judged {
+    Accepted(f64),
+    Next(f64),
 }
 
 /// A line search along `d` from merit `merit0` with directional derivative `slope`.

@@ -300,7 +300,16 @@ pub fn solve<P: Nlp + ?Sized>(
     progress: Option<ProgressFn>,
 ) -> Result<SqpResult, SqpError> {
     check_input(problem, x0, settings)?;
+    // On a thread of the pool, whose parallel work then needs no hand-over from outside it.
+    rayon::scope(|_| solve_here(problem, x0, settings, progress))
+}
 
+fn solve_here<P: Nlp + ?Sized>(
+    problem: &P,
+    x0: &[f64],
+    settings: &SqpSettings,
+    progress: Option<ProgressFn>,
+) -> Result<SqpResult, SqpError> {
     let max_iters = settings.max_iters;
     let mut executor = Executor::new(problem, Sqp::new(settings.clone()))
         .configure(|s| s.param(x0.to_vec()).max_iters(max_iters))
