@@ -1,6 +1,6 @@
 //! Speed benchmarks (criterion): flying whole missions, one right-hand-side call of the
-//! equations of motion, and the cost of one finite-difference gradient of the Minotaur V
-//! optimization with 1 and 2 rayon threads.
+//! equations of motion, the cost of one finite-difference gradient of the Minotaur V
+//! optimization with 1 and 2 rayon threads, and every shipped optimization with 1 and 2.
 //!
 //! Run with `cargo bench --bench propagate`. Sample sizes and measurement times are kept
 //! short so the whole run takes a few minutes; results/BENCHMARKS.md records one run.
@@ -135,5 +135,51 @@ fn bench_gradient(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench_fly, bench_rhs, bench_gradient);
+/// Every problem under `problems/` with an `[optimize]` section, optimized from its file with
+/// 1 and 2 rayon threads (the run `ascent optimize` times as `wall_time_s`).
+fn bench_optimize(c: &mut Criterion) {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("problems");
+    let mut names: Vec<String> = std::fs::read_dir(&root)
+        .expect("problems/")
+        .filter_map(|e| e.ok()?.file_name().into_string().ok())
+        .filter(|n| n.ends_with(".toml"))
+        .collect();
+    names.sort();
+    let mut group = c.benchmark_group("optimize");
+    group
+        .sample_size(10)
+        .warm_up_time(Duration::from_secs(1))
+        .measurement_time(Duration::from_secs(5));
+    for name in names {
+        let p = load(&name);
+        let Some(f) = p.formulation.as_ref() else {
+            continue;
+        };
+        for threads in [1usize, 2] {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .expect("thread pool");
+            let id = format!("{}/threads_{threads}", name.trim_end_matches(".toml"));
+            group.bench_function(id, |b| {
+                b.iter(|| {
+                    pool.install(|| {
+                        let o = optimizer::optimize(&p.mission, f, Default::default())
+                            .expect("optimizes");
+                        black_box(o.result.evaluations)
+                    })
+                })
+            });
+        }
+    }
+    group.finish();
+}
+
+criterion_group!(
+    benches,
+    bench_fly,
+    bench_rhs,
+    bench_gradient,
+    bench_optimize
+);
 criterion_main!(benches);

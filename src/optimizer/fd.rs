@@ -7,10 +7,10 @@
 //! a step that would is taken to the other side (backward difference, or the
 //! one-sided second-order formula for central differences).
 
-use nalgebra::DMatrix;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 
+use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 
 use super::nlp::{evaluate_neighbour_checked, EvalError, Evaluation, Nlp};
