@@ -137,7 +137,7 @@ fn replayed_at_the_recorded_design_every_shipped_flight_is_the_recorded_one_to_t
         missions.push(p.mission);
     }
     for m in &missions {
-        let recorded = mission::fly_recording(m);
+        let recorded = mission::fly_recording(m, 0);
         assert_same_flight(&recorded.flight, &mission::fly(m), &m.name);
         for k in 0..m.phases.len() {
             let what = format!("{} from phase {k}", m.name);

@@ -5,7 +5,7 @@ mod rail;
 mod runner;
 
 use crate::dynamics::{Environment, Forces, Point, State};
-use crate::integrators::{Direction, Settings};
+use crate::integrators::{Direction, Method, Settings};
 use crate::quantity::Quantity;
 use crate::steering::Steering;
 use crate::vehicle::{Aero, Vehicle};
@@ -251,17 +251,45 @@ pub struct Recorded {
     steps: Vec<Vec<f64>>,
 }
 
+impl Recorded {
+    /// The share of the flight's records from phase `phase`'s start on (1 for the first phase,
+    /// or one never reached): what a flight resumed there flies again.
+    pub fn share_from(&self, phase: usize) -> f64 {
+        let total = self.flight.records.len();
+        match self.resumes.iter().find(|r| r.phase == phase) {
+            Some(r) => total.saturating_sub(r.records) as f64 / total.max(1) as f64,
+            None => 1.0,
+        }
+    }
+}
+
+impl Mission {
+    /// Whether some integration of the mission controls its error (Dormand-Prince): its
+    /// perturbed flights then replay a nominal's steps ([`fly_near`]).
+    pub fn adaptive(&self) -> bool {
+        std::iter::once(&self.integrator)
+            .chain(self.phases.iter().filter_map(|p| p.integrator.as_ref()))
+            .any(|s| matches!(s.method, Method::DormandPrince { .. }))
+    }
+}
+
 /// Fly the mission from launch to its end.
 pub fn fly(m: &Mission) -> Flight {
-    let mut run = Runner::new(m, StepLog::Off);
+    fly_sized(m, 0)
+}
+
+/// [`fly`] with buffers for `rows` records (see [`expected_rows`]).
+pub fn fly_sized(m: &Mission, rows: usize) -> Flight {
+    let mut run = Runner::new(m, StepLog::Off, rows);
     run.start_phase(0);
     run.fly();
     run.finish()
 }
 
-/// Fly from launch, recording (see [`Recorded`]).
-pub fn fly_recording(m: &Mission) -> Recorded {
-    let mut run = Runner::new(m, StepLog::Record(Vec::new()));
+/// Fly from launch, recording (see [`Recorded`]). `rows`: the records expected, if known (a
+/// similar flight's, see [`expected_rows`]), so that the buffers are sized once.
+pub fn fly_recording(m: &Mission, rows: usize) -> Recorded {
+    let mut run = Runner::new(m, StepLog::Record(Vec::new()), rows);
     run.start_phase(0);
     run.fly();
     let resumes = run.resumes.take().unwrap_or_default();
@@ -283,7 +311,8 @@ pub fn fly_recording(m: &Mission) -> Recorded {
 /// Bit-identical to the same from launch, and `m` identical to `near`'s mission flies `near`'s
 /// flight to the bit.
 pub fn fly_near(m: &Mission, near: &Recorded, phase: usize) -> Flight {
-    let mut run = Runner::new(m, StepLog::Replay(&near.steps));
+    let rows = expected_rows(near.flight.records.len());
+    let mut run = Runner::new(m, StepLog::Replay(&near.steps), rows);
     let Some(from) = near.resumes.iter().find(|r| r.phase == phase) else {
         run.start_phase(0);
         run.fly();
@@ -291,8 +320,12 @@ pub fn fly_near(m: &Mission, near: &Recorded, phase: usize) -> Flight {
     };
     let nominal = &near.flight;
     run.s = from.state.clone();
-    run.flight.records = nominal.records[..from.records].to_vec();
-    run.flight.downrange_m = nominal.downrange_m[..from.records].to_vec();
+    run.flight
+        .records
+        .extend_from_slice(&nominal.records[..from.records]);
+    run.flight
+        .downrange_m
+        .extend_from_slice(&nominal.downrange_m[..from.records]);
     run.flight.events = nominal.events[..from.events].to_vec();
     run.flight.peaks = from.peaks;
     run.flight.phase_start_delta_v_m_s = nominal.phase_start_delta_v_m_s[..from.phase].to_vec();
@@ -301,6 +334,11 @@ pub fn fly_near(m: &Mission, near: &Recorded, phase: usize) -> Flight {
         run.fly_phases();
     }
     run.finish()
+}
+
+/// Buffer rows for a flight like one of `rows` records: a little more, as designs differ.
+pub fn expected_rows(rows: usize) -> usize {
+    rows + rows / 8 + 16
 }
 
 /// Most rows a flight sampled at `output.interval_s` may write.

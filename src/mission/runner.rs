@@ -79,11 +79,14 @@ pub(super) struct Runner<'m> {
     /// Filled when recording: the state just before each phase (after the first) starts.
     pub(super) resumes: Option<Vec<Resume>>,
     pub(super) log: StepLog<'m>,
+    /// A segment's rows before they are recorded (kept from segment to segment).
+    rows: Vec<Point>,
 }
 
 impl<'m> Runner<'m> {
-    /// A runner at launch; a recording one keeps resume points and step sizes.
-    pub(super) fn new(m: &'m Mission, log: StepLog<'m>) -> Runner<'m> {
+    /// A runner at launch; a recording one keeps resume points and step sizes. Its buffers
+    /// hold `rows` records before they grow.
+    pub(super) fn new(m: &'m Mission, log: StepLog<'m>, rows: usize) -> Runner<'m> {
         let record = matches!(log, StepLog::Record(_));
         let first = &m.phases[0];
         Runner {
@@ -116,15 +119,16 @@ impl<'m> Runner<'m> {
             flight: Flight {
                 status: Status::Completed,
                 reason: String::new(),
-                records: Vec::new(),
+                records: Vec::with_capacity(rows),
                 events: Vec::new(),
-                downrange_m: Vec::new(),
+                downrange_m: Vec::with_capacity(rows),
                 propellant_used_kg: 0.0,
                 peaks: Peaks::default(),
                 phase_start_delta_v_m_s: Vec::new(),
             },
             resumes: record.then(Vec::new),
             log,
+            rows: Vec::with_capacity(rows),
         }
     }
 
@@ -678,6 +682,7 @@ impl<'m> Runner<'m> {
             }
         }
         let mut steps = self.next_steps();
+        let mut rows = std::mem::take(&mut self.rows);
         // (After a hold on the pad, the segment's engines are timed from the lift-off.)
         let seg = self.segment();
         let surface = m.env.earth.reference_radius();
@@ -736,7 +741,7 @@ impl<'m> Runner<'m> {
         let mut settings = self.s.settings;
         settings.max_steps = self.s.steps_left;
         let interval = m.output_interval_s;
-        let mut rows: Vec<Point> = Vec::new();
+        rows.clear();
         // Between output samples the peaks are still taken at every step.
         let mut peaks = self.flight.peaks;
         let max_rows = MAX_OUTPUT_ROWS.saturating_sub(self.flight.records.len());
@@ -827,9 +832,10 @@ impl<'m> Runner<'m> {
         }
         self.keep_steps(steps);
         self.flight.peaks = peaks;
-        for p in rows {
+        for p in rows.drain(..) {
             self.record(p);
         }
+        self.rows = rows;
         self.s.steps_left = self.s.steps_left.saturating_sub(outcome.steps);
         self.s.t = outcome.t;
         self.s.x = outcome.x;

@@ -21,6 +21,18 @@ pub trait Nlp: Sync {
         let _ = base;
         self.evaluate(x)
     }
+    /// Whether a perturbation moving variable `index` may be evaluated before its base point
+    /// is (it does not use the base's evaluation): such neighbours are flown ahead.
+    fn perturbed_alone(&self, index: usize) -> bool {
+        let _ = index;
+        true
+    }
+    /// Estimated cost of a perturbation of the last evaluated point that moves variable
+    /// `index`, relative to a whole evaluation: finite differences start the costliest first.
+    fn neighbour_cost(&self, index: usize) -> f64 {
+        let _ = index;
+        1.0
+    }
 }
 
 impl<T: Nlp + ?Sized> Nlp for &T {
@@ -41,6 +53,12 @@ impl<T: Nlp + ?Sized> Nlp for &T {
     }
     fn evaluate_perturbed(&self, x: &[f64], base: &[f64]) -> Result<Evaluation, EvalError> {
         (**self).evaluate_perturbed(x, base)
+    }
+    fn perturbed_alone(&self, index: usize) -> bool {
+        (**self).perturbed_alone(index)
+    }
+    fn neighbour_cost(&self, index: usize) -> f64 {
+        (**self).neighbour_cost(index)
     }
 }
 

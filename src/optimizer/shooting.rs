@@ -11,7 +11,7 @@ use crate::design::{Settled, Start};
 use crate::mission::{self, Flight, Mission, Status};
 use std::sync::{Arc, Mutex};
 
-/// The last design flown as a nominal, and its recorded flight.
+/// A design flown as a nominal, and its recorded flight.
 #[derive(Debug)]
 struct Nominal {
     design: Vec<f64>,
@@ -22,7 +22,10 @@ struct Nominal {
 pub struct Shooting {
     /// The starting design on the problem's mission.
     pub start: Start,
-    nominal: Mutex<Option<Arc<Nominal>>>,
+    /// The last designs flown as nominals, newest last.
+    nominals: Mutex<Vec<Arc<Nominal>>>,
+    /// Some integration controls its error, so perturbed flights replay a nominal's steps.
+    adaptive: bool,
     pub objective: Objective,
     pub terminal: Vec<TerminalConstraint>,
     pub event: Vec<EventConstraint>,
@@ -31,6 +34,10 @@ pub struct Shooting {
     objective_scale: f64,
     pub settings: Settings,
 }
+
+/// Nominals kept: with spare threads a line search flies two trial points at once, and the
+/// one accepted need not be the newest.
+const KEPT_NOMINALS: usize = 4;
 
 /// What a shooting evaluation can report besides numbers.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -70,7 +77,8 @@ impl Shooting {
         let start = f.design.start(mission)?;
         let mut shooting = Shooting {
             start,
-            nominal: Mutex::new(None),
+            nominals: Mutex::new(Vec::new()),
+            adaptive: mission.adaptive(),
             objective: f.objective,
             terminal: f.terminal.clone(),
             event: f.event.clone(),
@@ -114,24 +122,46 @@ impl Shooting {
     /// Design `x` flown from launch as a nominal, kept (with its resume points and step sizes)
     /// for the perturbations of `x` that follow; the kept one if it is `x`.
     fn nominal(&self, x: &[f64]) -> Result<Arc<Nominal>, ShootingError> {
-        // The slot only ever holds a finished flight, so a panic elsewhere leaves it usable.
-        let mut slot = self.nominal.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(n) = self.kept(x) {
+            return Ok(n);
+        }
+        let rows = self.newest().map_or(0, |n| n.recorded.flight.records.len());
+        let m = self.mission(x, true)?;
+        let n = Arc::new(Nominal {
+            design: x.to_vec(),
+            recorded: mission::fly_recording(&m, mission::expected_rows(rows)),
+        });
+        // The list only ever holds finished flights, so a panic elsewhere leaves it usable.
+        let mut kept = self.nominals.lock().unwrap_or_else(|e| e.into_inner());
+        if kept.len() == KEPT_NOMINALS {
+            kept.remove(0);
+        }
+        kept.push(n.clone());
+        Ok(n)
+    }
+
+    /// The kept nominal of design `x`, if any.
+    fn kept(&self, x: &[f64]) -> Option<Arc<Nominal>> {
         let same = |n: &Nominal| {
             n.design
                 .iter()
                 .zip(x)
                 .all(|(a, b)| a.to_bits() == b.to_bits())
         };
-        if let Some(n) = slot.as_ref().filter(|n| same(n)) {
-            return Ok(n.clone());
-        }
-        let m = self.mission(x, true)?;
-        let n = Arc::new(Nominal {
-            design: x.to_vec(),
-            recorded: mission::fly_recording(&m),
-        });
-        *slot = Some(n.clone());
-        Ok(n)
+        let kept = self.nominals.lock().unwrap_or_else(|e| e.into_inner());
+        kept.iter().rev().find(|n| same(n)).cloned()
+    }
+
+    /// The nominal flown last.
+    fn newest(&self) -> Option<Arc<Nominal>> {
+        let kept = self.nominals.lock().unwrap_or_else(|e| e.into_inner());
+        kept.last().cloned()
+    }
+
+    /// Whether a perturbation of variable `i` flies from launch on fixed steps, needing
+    /// nothing of its base's flight.
+    fn alone(&self, i: usize) -> bool {
+        !self.adaptive && self.start.variables[i].first_phase == 0
     }
 
     /// Fly design `x` from launch (error control choosing the Dormand-Prince steps).
@@ -149,11 +179,19 @@ impl Shooting {
         x: &[f64],
         base: &[f64],
     ) -> Result<(Mission, Flight), ShootingError> {
-        let n = self.nominal(base)?;
         let m = self.mission(x, true)?;
-        let phase = (0..x.len())
+        let changed: Vec<usize> = (0..x.len())
             .filter(|&i| x[i].to_bits() != base[i].to_bits())
-            .map(|i| self.start.variables[i].first_phase)
+            .collect();
+        if !changed.is_empty() && changed.iter().all(|&i| self.alone(i)) {
+            let rows = self.newest().map_or(0, |n| n.recorded.flight.records.len());
+            let flight = mission::fly_sized(&m, mission::expected_rows(rows));
+            return completed(m, flight);
+        }
+        let n = self.nominal(base)?;
+        let phase = changed
+            .iter()
+            .map(|&i| self.start.variables[i].first_phase)
             .min();
         let flight = match phase {
             Some(k) => mission::fly_near(&m, &n.recorded, k),
@@ -353,5 +391,15 @@ impl Nlp for Shooting {
 
     fn evaluate_perturbed(&self, y: &[f64], base: &[f64]) -> Result<Evaluation, EvalError> {
         self.scaled(self.evaluate_physical_perturbed(&self.unscale(y), &self.unscale(base)))
+    }
+
+    fn perturbed_alone(&self, index: usize) -> bool {
+        self.alone(index)
+    }
+
+    /// The share of the newest nominal's flight from the phase variable `index` first changes.
+    fn neighbour_cost(&self, index: usize) -> f64 {
+        let k = self.start.variables[index].first_phase;
+        self.newest().map_or(1.0, |n| n.recorded.share_from(k))
     }
 }
