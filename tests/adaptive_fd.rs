@@ -1,7 +1,7 @@
-//! Optimizations flown with adaptive Dormand-Prince: each nominal flight's step sizes are
-//! recorded, and its finite-difference perturbations replay them (`mission::fly_near`), so the
-//! differences are those of one discretization (docs/problem-format.md, "Fixed or adaptive
-//! steps").
+//! Optimizations flown with adaptive Dormand-Prince: error control picks the steps at the start,
+//! and every flight of the optimization steps on their grid (`mission::fly_replaying`,
+//! `mission::fly_near`), so the differences are those of one discretization
+//! (docs/problem-format.md, "Fixed or adaptive steps").
 
 use ascent::integrators::{Method, Vector};
 use ascent::mission::{self, Flight, Mission};
@@ -40,7 +40,7 @@ fn shipped() -> Vec<Problem> {
 }
 
 /// The shipped optimizations, by path in problems/.
-const OPTIMIZATIONS: [&str; 13] = [
+const OPTIMIZATIONS: [&str; 14] = [
     "delta_iii.toml",
     "delta_iii_dp.toml",
     "flat_earth_linear_tangent.toml",
@@ -48,6 +48,7 @@ const OPTIMIZATIONS: [&str; 13] = [
     "leo_meo_electric.toml",
     "leo_meo_two_burn.toml",
     "minotaur_v_mto.toml",
+    "minotaur_v_mto_dp.toml",
     "orbit_raise.toml",
     "orbit_raise_dp.toml",
     "two_stage_parking_orbit.toml",
@@ -122,8 +123,9 @@ fn assert_same_flight(a: &Flight, b: &Flight, what: &str) {
 #[test]
 fn replayed_at_the_recorded_design_every_shipped_flight_is_the_recorded_one_to_the_bit() {
     // Every shipped problem with every integration on Dormand-Prince (the rail, pad holds, side
-    // events, every start condition), and a launch held on the pad for 67 s: replayed from
-    // launch and from each phase's start, the same mission flies the recorded flight.
+    // events, every start condition), and a launch held on the pad for 67 s: a flight on the
+    // grid recorded by error control ends as the recorded flight does, to round-off; replayed
+    // from each of its phases' starts, the same mission flies that flight to the bit.
     let held = "name = \"held\"\n[earth]\nmodel = \"spherical\"\nradius_m = 6378137.0\n\
         [launch]\nkind = \"ground\"\nlatitude_deg = 0.0\n[vehicle]\n[[vehicle.stages]]\n\
         name = \"s1\"\ndry_mass_kg = 1000.0\npropellant_mass_kg = 500.0\nthrust_vac_n = 12000.0\n\
@@ -139,9 +141,21 @@ fn replayed_at_the_recorded_design_every_shipped_flight_is_the_recorded_one_to_t
     for m in &missions {
         let recorded = mission::fly_recording(m, 0);
         assert_same_flight(&recorded.flight, &mission::fly(m), &m.name);
+        let nominal = mission::fly_replaying(m, &recorded, 0);
+        let (a, b) = (
+            recorded.flight.last().unwrap(),
+            nominal.flight.last().unwrap(),
+        );
+        assert_eq!(recorded.flight.status, nominal.flight.status, "{}", m.name);
+        assert_eq!(recorded.flight.events.len(), nominal.flight.events.len());
+        // Round-off, grown over the flight (rel_tol 1e-10 keeps the flights far closer).
+        let close = |p: f64, q: f64| (p - q).abs() <= 1e-9 * p.abs().max(1.0);
+        assert!(close(a.point.t, b.point.t), "{}", m.name);
+        assert!(close(a.point.x.r_m, b.point.x.r_m), "{}", m.name);
+        assert!(close(a.point.x.mass_kg, b.point.x.mass_kg), "{}", m.name);
         for k in 0..m.phases.len() {
             let what = format!("{} from phase {k}", m.name);
-            assert_same_flight(&mission::fly_near(m, &recorded, k), &recorded.flight, &what);
+            assert_same_flight(&mission::fly_near(m, &nominal, k), &nominal.flight, &what);
         }
     }
     let held = &missions[0];
@@ -165,6 +179,25 @@ fn the_dormand_prince_files_pose_the_same_problems_as_their_rk4_files() {
         assert_eq!(m, a.mission, "{dp}");
         assert_eq!(b.formulation, a.formulation, "{dp}");
     }
+    // The Minotaur file also drops its phases' fixed steps, and samples its path limits every
+    // 0.5 s through the stage 2 burn only.
+    let (a, b) = (load("minotaur_v_mto.toml"), load("minotaur_v_mto_dp.toml"));
+    let mut m = b.mission.clone();
+    m.name = a.mission.name.clone();
+    m.integrator = a.mission.integrator;
+    for (p, q) in m.phases.iter_mut().zip(&a.mission.phases) {
+        assert!(p.integrator.is_none());
+        p.integrator = q.integrator;
+    }
+    assert_eq!(m, a.mission);
+    let (mut fb, fa) = (b.formulation.unwrap(), a.formulation.unwrap());
+    assert_eq!(fb.settings.path_sample_s, Some(0.5));
+    fb.settings.path_sample_s = None;
+    for c in &mut fb.path {
+        assert_eq!(c.phases, Some(vec![0, 1, 2, 3]));
+        c.phases = None;
+    }
+    assert_eq!(fb, fa);
     // The steps end on the pitch knots: burn 1's every 100 s from t = 0.
     let m = load("orbit_raise_dp.toml").mission;
     let ends: Vec<f64> = mission::fly(&dormand_prince(&m, 1e-10, 100.0))
@@ -209,7 +242,8 @@ fn forward_minus_central<P: Nlp>(p: &P, y: &[f64], h: f64) -> f64 {
     relative(&derivatives(p, y, FdKind::Forward, h), &central)
 }
 
-/// A shooting whose perturbations are flown as nominals: error control picks new steps for each.
+/// A shooting whose every point is flown on steps of its own: error control picks new steps
+/// for each (flown on one thread, as the steps are the shooting's).
 struct Controlled<'a>(&'a Shooting);
 
 impl Nlp for Controlled<'_> {
@@ -226,6 +260,7 @@ impl Nlp for Controlled<'_> {
         self.0.bounds()
     }
     fn evaluate(&self, y: &[f64]) -> Result<Evaluation, EvalError> {
+        self.0.discretize_at(y);
         self.0.evaluate(y)
     }
 }
@@ -254,10 +289,16 @@ fn finite_differences_on_replayed_steps_shrink_with_the_step_as_the_theory_says(
     let s = Shooting::new(&m, &f).unwrap();
     let y = s.scale(&s.initial());
     let c = Controlled(&s);
-    let (d4, d5) = (
-        forward_minus_central(&c, &y, 1e-4),
-        forward_minus_central(&c, &y, 1e-5),
-    );
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let (d4, d5) = one.install(|| {
+        (
+            forward_minus_central(&c, &y, 1e-4),
+            forward_minus_central(&c, &y, 1e-5),
+        )
+    });
     assert!(d4 / d5 < 1.0, "{d4:.3e} at 1e-4, {d5:.3e} at 1e-5");
 }
 
@@ -402,4 +443,85 @@ fn the_dormand_prince_files_converge_to_their_rk4_files_optimum() {
             "{dp}: {vb} vs {rk4}'s {va}, estimated errors {ea:.3e} and {eb:.3e}"
         );
     }
+}
+
+#[test]
+fn path_limits_on_adaptive_steps_are_sampled_on_each_integrations_own_grid() {
+    // minotaur_v_mto_dp as the optimizer flies it: in the phases its limits apply to, records
+    // every 0.5 s from each integration's start (and at its end), whatever the steps; in the
+    // others only the integrations' ends. Its events are burnouts and crossings, so each
+    // integration is one phase here but for the fairing's altitude crossing inside stage 2's.
+    let p = load("minotaur_v_mto_dp.toml");
+    let s = Shooting::new(&p.mission, p.formulation.as_ref().unwrap()).unwrap();
+    let m = s.mission(&s.initial(), true).unwrap();
+    let flight = mission::fly(&m);
+    assert_eq!(flight.status, mission::Status::Completed);
+    let mut starts: Vec<f64> = vec![0.0];
+    starts.extend(flight.events.iter().map(|e| e.time_s));
+    let start_of = |t: f64| {
+        starts
+            .iter()
+            .copied()
+            .filter(|&s| s <= t)
+            .fold(0.0, f64::max)
+    };
+    let mut per_phase = vec![0usize; m.phases.len()];
+    for (k, r) in flight.records.iter().enumerate() {
+        per_phase[r.phase] += 1;
+        let t = r.point.t;
+        let next = flight.records.get(k + 1).map(|n| n.point.t);
+        let on_grid = |t0: f64| {
+            let k = ((t - t0) / 0.5).round();
+            k >= 1.0 && (t - (t0 + 0.5 * k)).abs() <= 1e-9 * t.max(1.0)
+        };
+        // A record is on its integration's grid, or an integration's start or end.
+        let boundary =
+            starts.iter().any(|&e| (t - e).abs() < 1e-9) || next.is_none_or(|n| n > t + 0.5);
+        if r.phase <= 3 {
+            assert!(
+                on_grid(start_of(t)) || boundary || next == Some(t),
+                "t = {t} s"
+            );
+        }
+    }
+    // About one sample per 0.5 s through the stage 2 burn; a handful after.
+    let sampled: usize = per_phase[..4].iter().sum();
+    let t2 = starts.iter().copied().filter(|&t| t > 0.0).nth(3).unwrap();
+    assert!(sampled as f64 >= t2 / 0.5, "{sampled} samples to {t2} s");
+    for (k, &n) in per_phase.iter().enumerate().skip(4) {
+        assert!(n <= 4, "phase {k}: {n} records");
+    }
+    // The last grid sample before each sampled integration's end is weighted by its distance.
+    assert!(!flight.tapered.is_empty());
+    for &(i, w) in &flight.tapered {
+        assert!((0.0..1.0).contains(&w) && flight.records[i].phase <= 3);
+    }
+}
+
+#[test]
+fn minotaur_on_dormand_prince_converges_to_the_rk4_files_optimum() {
+    // minotaur_v_mto_dp (q and alpha limits on the 0.5 s path grid) against minotaur_v_mto (RK4
+    // 0.5 s, limits at every step): both converge, to payloads 0.4 g apart (402.17702 and
+    // 402.17662 kg), which the two discretizations and the two samplings of the limits (the
+    // same spacing, at other times) account for. The Dormand-Prince optimum's own error, the
+    // first-order change when its tolerance is divided by 10, is far below that bound.
+    let (a, b) = (load("minotaur_v_mto.toml"), load("minotaur_v_mto_dp.toml"));
+    let (fa, fb) = (a.formulation.unwrap(), b.formulation.unwrap());
+    let (oa, ob) = (optimize(&a.mission, &fa), optimize(&b.mission, &fb));
+    for (o, f) in [(&oa, &fa), (&ob, &fb)] {
+        assert_eq!(
+            o.result.status,
+            SqpStatus::Converged,
+            "{}",
+            o.result.message
+        );
+        assert!(o.result.kkt_optimality <= f.settings.optimality_tolerance.unwrap());
+        assert!(o.result.max_violation <= f.settings.feasibility_tolerance.unwrap());
+    }
+    let (va, vb) = (oa.objective_value(), ob.objective_value());
+    let tight = tightened(&b.mission, 10.0);
+    let eb = optimum_error(&ob, &fb, &tight, 1.0);
+    assert!(eb.abs() < 1e-3, "Dormand-Prince's own error {eb:.3e} kg");
+    // 402.177 kg either way, within a gram.
+    assert!((va - vb).abs() < 1e-3, "{vb} kg vs RK4's {va} kg");
 }

@@ -665,38 +665,94 @@ fn apogee_time_with_speed_factor(p: f64) -> f64 {
 }
 
 #[test]
-fn dopri_replays_its_recorded_steps_to_the_bit() {
+fn dopri_replays_its_recorded_grid() {
     let x0 = state_at_true_anomaly(30f64.to_radians());
     let s = settings(dopri(1e-9));
     let ev = apogee_event(&radial_velocity);
     let t_end = 2.0 * period();
-    let (mut sizes, mut recorded) = (Vec::new(), Vec::new());
-    let rec = Steps::Record(&mut sizes);
+    let (mut grid, mut recorded) = (Vec::new(), Vec::new());
+    let rec = Steps::Record(&mut grid);
     let a = integrate_steps(&kepler, 0.0, &x0, t_end, &s, rec, &[], &ev, &mut |st| {
         recorded.push(*st)
     })
     .unwrap();
     let mut replayed = Vec::new();
-    let rep = Steps::Replay(&sizes);
+    let rep = Steps::Replay(&grid);
     let b = integrate_steps(&kepler, 0.0, &x0, t_end, &s, rep, &[], &ev, &mut |st| {
         replayed.push(*st)
     })
     .unwrap();
-    assert_eq!(a, b);
-    assert_eq!(recorded, replayed);
-    assert_eq!(sizes.len(), recorded.len());
-    // To a later end without the event: the recorded steps, then the last size repeated.
+    // The same steps, ending on the recorded grid to the bit; the states differ only by the
+    // rounding of each step's size (t1 - t0 recomputed), far below the tolerance.
+    assert_eq!(grid.len(), recorded.len());
+    assert_eq!(recorded.len(), replayed.len());
+    for (r, p) in recorded.iter().zip(&replayed).take(recorded.len() - 1) {
+        assert_eq!(r.t1, p.t1);
+    }
+    assert_eq!(a.steps, b.steps);
+    assert_relative_eq!(a.t, b.t, max_relative = 1e-13);
+    for k in 0..4 {
+        assert_relative_eq!(a.x[k], b.x[k], epsilon = 1e-6, max_relative = 1e-12);
+    }
+    // Replays are deterministic, and as accurate as the flight recorded.
+    assert!(b.error <= 1.0 + 1e-6 && (a.error - b.error).abs() < 1e-6);
+    // To a later end without the event: the recorded grid, then its last spacing repeated.
     let mut longer = Vec::new();
-    let rep = Steps::Replay(&sizes);
+    let rep = Steps::Replay(&grid);
     integrate_steps(&kepler, 0.0, &x0, t_end, &s, rep, &[], &[], &mut |st| {
         longer.push(*st)
     })
     .unwrap();
     let n = recorded.len();
-    assert_eq!(longer[..n - 1], recorded[..n - 1]);
-    let h = *sizes.last().unwrap();
+    for (k, st) in longer.iter().take(n).enumerate() {
+        assert_eq!(st.t1, grid[k]);
+    }
+    let h = grid[n - 1] - grid[n - 2];
     for st in &longer[n..longer.len() - 1] {
         assert_relative_eq!(st.t1 - st.t0, h, max_relative = 1e-9);
+    }
+}
+
+#[test]
+fn dopri_replayed_grid_moves_with_a_break_without_jumps() {
+    // x' = |t - b| from x(0) = 0 on the grid recorded for b = 1: as the break b moves across a
+    // grid point, the steps split there and x(2) = (b^2 + (2 - b)^2) / 2 stays exact (each
+    // piece linear), with no jump where the break passes the point.
+    let s = settings(dopri(1e-8));
+    let sys = |b: f64| move |t: f64, _: &[f64; 1]| [(t - b).abs()];
+    let mut grid = Vec::new();
+    integrate_steps(
+        &sys(1.0),
+        0.0,
+        &[0.0],
+        2.0,
+        &s,
+        Steps::Record(&mut grid),
+        &[1.0],
+        &[],
+        &mut |_| {},
+    )
+    .unwrap();
+    let p = grid[grid.len() / 2];
+    for b in [p - 1e-6, p - 1e-12, p, p + 1e-12, p + 1e-6] {
+        let out = integrate_steps(
+            &sys(b),
+            0.0,
+            &[0.0],
+            2.0,
+            &s,
+            Steps::Replay(&grid),
+            &[b],
+            &[],
+            &mut |_| {},
+        )
+        .unwrap();
+        let exact = (b * b + (2.0 - b) * (2.0 - b)) / 2.0;
+        assert!(
+            (out.x[0] - exact).abs() < 1e-14,
+            "b = {b}: {} vs {exact}",
+            out.x[0]
+        );
     }
 }
 

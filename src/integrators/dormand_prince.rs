@@ -172,6 +172,42 @@ fn initial_step<X: Vector, S: System<X>>(
 }
 
 /// Integrates with step control, or on `steps`' recorded sizes (see [`Steps`]).
+/// Steps closer than this (relative to the time, at least 1 s) to a stop are not taken: the grid
+/// point is dropped, which moves the flight by far less than its rounding.
+const SLIVER: f64 = 1e-10;
+
+/// A recorded grid of step ends, as offsets from its integration's start, placed at `t0`;
+/// past its last point it goes on at its last spacing.
+struct Grid<'a> {
+    t0: f64,
+    offsets: &'a [f64],
+    spacing: f64,
+}
+
+impl<'a> Grid<'a> {
+    fn new(t0: f64, offsets: &'a [f64]) -> Grid<'a> {
+        let n = offsets.len();
+        let spacing = match n {
+            1 => offsets[0],
+            _ => offsets[n - 1] - offsets[n - 2],
+        };
+        Grid {
+            t0,
+            offsets,
+            spacing,
+        }
+    }
+
+    /// Grid point `k`.
+    fn point(&self, k: usize) -> f64 {
+        let n = self.offsets.len();
+        match self.offsets.get(k) {
+            Some(o) => self.t0 + o,
+            None => self.t0 + self.offsets[n - 1] + (k + 1 - n) as f64 * self.spacing,
+        }
+    }
+}
+
 pub(super) fn dopri<X: Vector, S: System<X>>(
     sys: &S,
     tol: Tol,
@@ -187,7 +223,7 @@ pub(super) fn dopri<X: Vector, S: System<X>>(
         return Err(IntegrationError::NonFinite { t, x });
     }
     let replay = match steps_log {
-        Steps::Replay(sizes) if !sizes.is_empty() => Some(sizes),
+        Steps::Replay(grid) if !grid.is_empty() => Some(Grid::new(run.t0, grid)),
         _ => None,
     };
     // The steps end on each break in (t0, t_end), and on t_end.
@@ -199,24 +235,43 @@ pub(super) fn dopri<X: Vector, S: System<X>>(
         .filter(|&b| b > run.t0 && b < t_end);
     let mut stop = breaks.next().unwrap_or(t_end);
     let mut h = match replay {
-        Some(sizes) => sizes[0],
+        Some(_) => 0.0,
         None => initial_step(sys, t, &x, &k1, tol, h_max.min(stop - t)),
     };
+    let mut next_point = 0;
     let (mut steps, mut fac_old, mut rejected) = (0, 1e-4_f64, false);
+    let mut error = 0.0_f64;
     loop {
         if steps == run.max_steps {
             return Err(IntegrationError::MaxSteps { t, x, steps });
         }
-        if let Some(sizes) = replay {
-            h = sizes[steps.min(sizes.len() - 1)];
-        }
+        // A replay steps to the next grid point, or to a stop before it (the grid point is
+        // then skipped if within a sliver of the stop).
+        let mut point = None;
+        let lands = match &replay {
+            Some(grid) => {
+                let sliver = SLIVER * t.abs().max(1.0);
+                while grid.point(next_point) <= t + sliver {
+                    next_point += 1;
+                }
+                let p = grid.point(next_point);
+                let lands = stop <= p + sliver;
+                h = if lands { stop - t } else { p - t };
+                point = (!lands).then_some(p);
+                lands
+            }
+            None => false,
+        };
         if 0.1 * h <= t.abs() * f64::EPSILON {
             return Err(IntegrationError::StepSizeTooSmall { t, h, x });
         }
-        // The size proposed for this step: what a record keeps, and a replay proposes again.
+        // The size proposed for this step, before it is cut to a stop.
         let proposed = h;
         // Hairer's rule: stretch by up to 1% to land on a stop rather than leave a sliver.
-        let lands = t + 1.01 * h >= stop && stop - t <= h_max;
+        let lands = match replay {
+            Some(_) => lands,
+            None => t + 1.01 * h >= stop && stop - t <= h_max,
+        };
         if lands {
             h = stop - t;
         }
@@ -231,10 +286,15 @@ pub(super) fn dopri<X: Vector, S: System<X>>(
             rejected = true;
             continue;
         }
-        if let Steps::Record(sizes) = &mut steps_log {
-            sizes.push(proposed);
+        error = error.max(trial.err);
+        let t1 = match point {
+            _ if lands => stop,
+            Some(p) => p,
+            None => t + h,
+        };
+        if let Steps::Record(grid) = &mut steps_log {
+            grid.push(t1 - run.t0);
         }
-        let t1 = if lands { stop } else { t + h };
         let interp = Interp::Dopri {
             h,
             r: dopri_dense(&x, &trial, h),
@@ -262,6 +322,7 @@ pub(super) fn dopri<X: Vector, S: System<X>>(
                 x: xe,
                 stop: Stop::Event { index },
                 steps,
+                error,
             });
         }
         on_step(&step);
@@ -271,6 +332,7 @@ pub(super) fn dopri<X: Vector, S: System<X>>(
                 x: trial.x1,
                 stop: Stop::EndTime,
                 steps,
+                error,
             });
         }
         let fac = (fac11 / fac_old.powf(BETA) / SAFE).clamp(1.0 / FAC_MAX, 1.0 / FAC_MIN);

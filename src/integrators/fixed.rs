@@ -103,6 +103,7 @@ pub(super) fn fixed<X: Vector, S: System<X>>(
                 x: xe,
                 stop,
                 steps: k + 1,
+                error: 0.0,
             });
         }
         let interp = Interp::Hermite { f0: k1, f1 };
@@ -120,5 +121,6 @@ pub(super) fn fixed<X: Vector, S: System<X>>(
         x,
         stop: Stop::EndTime,
         steps: n,
+        error: 0.0,
     })
 }

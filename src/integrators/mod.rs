@@ -97,13 +97,15 @@ pub enum Method {
 pub enum Steps<'a> {
     /// Error control chooses them.
     Controlled,
-    /// Error control chooses them, and the size proposed for each accepted step (before the
-    /// last one is cut or stretched to t_end) is appended here.
+    /// Error control chooses them, and each accepted step's end is appended here, as its
+    /// offset from the integration's start: the grid a replay steps on.
     Record(&'a mut Vec<f64>),
-    /// A record replayed without error control: step k is proposed at the record's size k
-    /// (the last size again past its end), cut or stretched to t_end by the rule error control
-    /// uses. From the recorded start to the recorded end this takes the recorded steps, to the
-    /// bit. An empty record is `Controlled`.
+    /// A recorded grid replayed without error control, placed at the integration's start: the
+    /// steps end on its points (at its last spacing past its end) and on the breaks and t_end
+    /// between them. The steps move continuously with the start, the breaks and t_end, so the
+    /// flight is a smooth function of the initial state and the right-hand side (a grid point
+    /// within a sliver of a stop is dropped, a change far below rounding). An empty record is
+    /// `Controlled`.
     Replay(&'a [f64]),
 }
 
@@ -189,6 +191,9 @@ pub struct Outcome<X> {
     pub stop: Stop,
     /// Accepted steps, including the final shortened one.
     pub steps: usize,
+    /// The largest error estimate of a step relative to the tolerance (error control accepts
+    /// up to 1; replayed steps may exceed it); 0 for fixed steps.
+    pub error: f64,
 }
 
 /// Integration failure; every variant but `InvalidSettings` carries the last good time and state.
@@ -265,6 +270,7 @@ pub fn integrate_steps<X: Vector, S: System<X>>(
             x: *x0,
             stop: Stop::EndTime,
             steps: 0,
+            error: 0.0,
         });
     }
     let mut scan = EventScan::new(events, t0, settings.event_time_tol_s);

@@ -4,6 +4,8 @@
 mod rail;
 mod runner;
 
+use std::sync::Arc;
+
 use crate::dynamics::{Environment, Forces, Point, State};
 use crate::integrators::{Direction, Method, Settings};
 use crate::quantity::Quantity;
@@ -108,6 +110,18 @@ pub struct Mission {
     pub max_time_s: f64,
     /// Output sample spacing (s); `None` records every integrator step.
     pub output_interval_s: Option<f64>,
+    /// Records for path limits instead (the output sampling then does not apply).
+    pub path_grid: Option<PathGrid>,
+}
+
+/// Records on a grid of each segment's own time, whatever the integrator's steps: path limits
+/// sampled so are the same function of the design on any steps (adaptive ones included).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PathGrid {
+    /// Spacing from each segment's start (s).
+    pub step_s: f64,
+    /// The phases sampled, by index; the others record only their segments' ends.
+    pub phases: Vec<bool>,
 }
 
 /// How a flight ended.
@@ -172,6 +186,13 @@ pub struct Flight {
     pub peaks: Peaks,
     /// The flight's delta-v (m/s, see [`Peaks::delta_v_m_s`]) when each phase started, by phase.
     pub phase_start_delta_v_m_s: Vec<f64>,
+    /// The largest error estimate of an adaptive step it integrated, relative to the
+    /// tolerance (error control keeps it at most 1; replayed steps may exceed it).
+    pub step_error: f64,
+    /// On a [`PathGrid`], each segment's last grid sample (by record index) closer than one
+    /// spacing to the segment's end, with its distance from the end in spacings: a path limit
+    /// weights it so, so that it enters and leaves the samples continuously as the end moves.
+    pub tapered: Vec<(usize, f64)>,
 }
 
 /// Air speed (m/s) below which the angle of attack is not counted: it means nothing at rest
@@ -242,13 +263,14 @@ struct Resume {
 }
 
 /// A flight from launch with what the flights of nearby designs reuse: its state at the start
-/// of every phase after the first, and the step sizes of each of its integrations.
+/// of every phase after the first, and the step grid of each of its integrations.
 #[derive(Debug, Clone)]
 pub struct Recorded {
     pub flight: Flight,
     resumes: Vec<Resume>,
-    /// Dormand-Prince's step sizes, integration by integration (empty for fixed steps).
-    steps: Vec<Vec<f64>>,
+    /// Dormand-Prince's step grids (`integrators::Steps`), integration by integration (empty
+    /// for fixed steps).
+    steps: Arc<Vec<Vec<f64>>>,
 }
 
 impl Recorded {
@@ -300,16 +322,33 @@ pub fn fly_recording(m: &Mission, rows: usize) -> Recorded {
     Recorded {
         flight: run.finish(),
         resumes,
-        steps,
+        steps: Arc::new(steps),
+    }
+}
+
+/// Fly from launch on `near`'s discretization (its Dormand-Prince steps replayed, integration
+/// by integration, as [`fly_near`] does), recording resume points: a flight whose own
+/// perturbations then replay the same steps. `m` identical to `near`'s mission flies `near`'s
+/// flight, to round-off (the grid's points are offsets from each integration's start).
+pub fn fly_replaying(m: &Mission, near: &Recorded, rows: usize) -> Recorded {
+    let mut run = Runner::new(m, StepLog::Replay(&near.steps), rows);
+    run.resumes = Some(Vec::new());
+    run.start_phase(0);
+    run.fly();
+    let resumes = run.resumes.take().unwrap_or_default();
+    Recorded {
+        flight: run.finish(),
+        resumes,
+        steps: near.steps.clone(),
     }
 }
 
 /// Fly `m`, a mission identical to `near`'s before phase `phase` starts, on `near`'s
 /// discretization: resumed from `near` at that phase's start (from launch for the first phase,
-/// or one `near` never reached), each Dormand-Prince integration replaying the step sizes of
+/// or one `near` never reached), each Dormand-Prince integration replaying the step grid of
 /// `near`'s integration of the same rank (and controlling its error past `near`'s last).
 /// Bit-identical to the same from launch, and `m` identical to `near`'s mission flies `near`'s
-/// flight to the bit.
+/// flight (to the bit if `near` was flown on the grid itself, [`fly_replaying`]).
 pub fn fly_near(m: &Mission, near: &Recorded, phase: usize) -> Flight {
     let rows = expected_rows(near.flight.records.len());
     let mut run = Runner::new(m, StepLog::Replay(&near.steps), rows);
@@ -328,6 +367,12 @@ pub fn fly_near(m: &Mission, near: &Recorded, phase: usize) -> Flight {
         .extend_from_slice(&nominal.downrange_m[..from.records]);
     run.flight.events = nominal.events[..from.events].to_vec();
     run.flight.peaks = from.peaks;
+    run.flight.tapered = nominal
+        .tapered
+        .iter()
+        .copied()
+        .filter(|&(i, _)| i < from.records)
+        .collect();
     run.flight.phase_start_delta_v_m_s = nominal.phase_start_delta_v_m_s[..from.phase].to_vec();
     run.start_phase(from.phase);
     if !m.phases[from.phase].terminate {

@@ -44,17 +44,17 @@ pub(super) struct RunState {
     pub(super) integrations: usize,
 }
 
-/// What a flight does with its integrations' Dormand-Prince step sizes.
+/// What a flight does with its integrations' Dormand-Prince step grids.
 pub(super) enum StepLog<'a> {
     /// Nothing: error control chooses them.
     Off,
     /// Error control chooses them, and they are kept, integration by integration.
     Record(Vec<Vec<f64>>),
-    /// Integration k replays integration k's sizes of this log (error control past its end).
+    /// Integration k replays integration k's grid of this log (error control past the log's end).
     Replay(&'a [Vec<f64>]),
 }
 
-/// The step sizes of one integration, from the flight's [`StepLog`].
+/// The step grid of one integration, from the flight's [`StepLog`].
 pub(super) enum IntegrationSteps<'a> {
     Controlled,
     Record(Vec<f64>),
@@ -84,7 +84,7 @@ pub(super) struct Runner<'m> {
 }
 
 impl<'m> Runner<'m> {
-    /// A runner at launch; a recording one keeps resume points and step sizes. Its buffers
+    /// A runner at launch; a recording one keeps resume points and step grids. Its buffers
     /// hold `rows` records before they grow.
     pub(super) fn new(m: &'m Mission, log: StepLog<'m>, rows: usize) -> Runner<'m> {
         let record = matches!(log, StepLog::Record(_));
@@ -125,6 +125,8 @@ impl<'m> Runner<'m> {
                 propellant_used_kg: 0.0,
                 peaks: Peaks::default(),
                 phase_start_delta_v_m_s: Vec::new(),
+                step_error: 0.0,
+                tapered: Vec::new(),
             },
             resumes: record.then(Vec::new),
             log,
@@ -132,7 +134,7 @@ impl<'m> Runner<'m> {
         }
     }
 
-    /// The step sizes of the next integration, which this counts.
+    /// The step grid of the next integration, which this counts.
     pub(super) fn next_steps(&mut self) -> IntegrationSteps<'m> {
         let k = self.s.integrations;
         self.s.integrations += 1;
@@ -146,7 +148,7 @@ impl<'m> Runner<'m> {
         }
     }
 
-    /// Keeps a recording integration's step sizes (integrations run one after another, so the
+    /// Keeps a recording integration's step grid (integrations run one after another, so the
     /// k-th kept is integration k).
     pub(super) fn keep_steps(&mut self, steps: IntegrationSteps<'_>) {
         if let (StepLog::Record(log), IntegrationSteps::Record(sizes)) = (&mut self.log, steps) {
@@ -635,6 +637,7 @@ impl<'m> Runner<'m> {
         self.keep_steps(steps);
         self.s.held_since_s.get_or_insert(t0);
         self.s.steps_left = self.s.steps_left.saturating_sub(out.steps);
+        self.flight.step_error = self.flight.step_error.max(out.error);
         self.s.t = out.t;
         self.s.x = x1;
         self.burn_stages(t0);
@@ -740,15 +743,25 @@ impl<'m> Runner<'m> {
             .collect();
         let mut settings = self.s.settings;
         settings.max_steps = self.s.steps_left;
-        let interval = m.output_interval_s;
+        // Samples every `interval` (and at the segment's end), or at every step: the path grid's
+        // at t0 + k dt from the segment's start t0, the output's at multiples of dt.
+        let t0 = self.s.t;
+        let (interval, grid) = match (&m.path_grid, m.output_interval_s) {
+            (Some(g), _) if g.phases.get(self.s.phase) == Some(&true) => (Some(g.step_s), true),
+            (Some(_), _) => (Some(f64::INFINITY), true),
+            (None, Some(dt)) => (Some(dt), false),
+            (None, None) => (None, false),
+        };
+        let mut next_sample = match interval {
+            Some(dt) if grid => t0 + dt,
+            Some(dt) => (t0 / dt).floor() * dt + dt,
+            None => t0,
+        };
+        let mut samples = 1.0;
         rows.clear();
         // Between output samples the peaks are still taken at every step.
         let mut peaks = self.flight.peaks;
         let max_rows = MAX_OUTPUT_ROWS.saturating_sub(self.flight.records.len());
-        let mut next_sample = self.s.t;
-        if let Some(dt) = interval {
-            next_sample = (self.s.t / dt).floor() * dt + dt;
-        }
         let mut last_step = None;
         let result = integrators::integrate_steps(
             &seg,
@@ -768,7 +781,12 @@ impl<'m> Runner<'m> {
                         peaks.add(step.t1, &step.x1, &seg.forces(step.t1, &step.x1));
                         while next_sample < step.t1 && rows.len() < max_rows {
                             rows.push(seg.point(next_sample, &step.state_at(next_sample)));
-                            next_sample += dt;
+                            if grid {
+                                samples += 1.0;
+                                next_sample = t0 + samples * dt;
+                            } else {
+                                next_sample += dt;
+                            }
                         }
                     }
                 }
@@ -791,7 +809,6 @@ impl<'m> Runner<'m> {
                 ),
             ));
         }
-        let t0 = self.s.t;
         let outcome = match result {
             Ok(o) => o,
             Err(e) => {
@@ -827,16 +844,25 @@ impl<'m> Runner<'m> {
             }
             _ => None,
         };
+        let tapered = match (grid, interval, rows.last()) {
+            (true, Some(dt), Some(last)) if outcome.t - last.t < dt => Some((
+                self.flight.records.len() + rows.len() - 1,
+                (outcome.t - last.t) / dt,
+            )),
+            _ => None,
+        };
         if interval.is_some() && rows.last().is_none_or(|p| p.t < outcome.t) {
             rows.push(seg.point(outcome.t, &outcome.x));
         }
         self.keep_steps(steps);
+        self.flight.tapered.extend(tapered);
         self.flight.peaks = peaks;
         for p in rows.drain(..) {
             self.record(p);
         }
         self.rows = rows;
         self.s.steps_left = self.s.steps_left.saturating_sub(outcome.steps);
+        self.flight.step_error = self.flight.step_error.max(outcome.error);
         self.s.t = outcome.t;
         self.s.x = outcome.x;
         self.burn_stages(t0);

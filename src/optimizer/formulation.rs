@@ -126,7 +126,14 @@ pub struct Settings {
     pub finite_difference: FdKind,
     /// Finite-difference step on the scaled variables.
     pub fd_step: Option<f64>,
+    /// Spacing of the path limits' samples from each segment's start (s); without it they are
+    /// sampled at every step of fixed-step integrations and every [`DEFAULT_PATH_SAMPLE_S`] of
+    /// adaptive ones.
+    pub path_sample_s: Option<f64>,
 }
+
+/// Path-limit sample spacing where an adaptive integration chooses the steps.
+pub const DEFAULT_PATH_SAMPLE_S: f64 = 0.5;
 
 impl Default for Settings {
     fn default() -> Self {
@@ -136,6 +143,7 @@ impl Default for Settings {
             feasibility_tolerance: None,
             finite_difference: FdKind::Forward,
             fd_step: None,
+            path_sample_s: None,
         }
     }
 }

@@ -102,7 +102,7 @@ pub fn optimize(
     let result = sqp::solve(&shooting, &y0, &settings, options.progress)?;
     let design = shooting.unscale(&result.x);
     // Fly the final design with the file's own output sampling.
-    let mission = shooting.mission(&design, mission.output_interval_s.is_none())?;
+    let mission = shooting.mission(&design, false)?;
     let flight = mission::fly(&mission);
     Ok(Optimum {
         shooting,

@@ -4,11 +4,11 @@
 
 use super::formulation::{
     Bound, EventConstraint, Formulation, Objective, ObjectiveTarget, PathConstraint, PathKind,
-    Settings, TerminalConstraint,
+    Settings, TerminalConstraint, DEFAULT_PATH_SAMPLE_S,
 };
 use super::nlp::{EvalError, Evaluation, Nlp};
 use crate::design::{Settled, Start};
-use crate::mission::{self, Flight, Mission, Status};
+use crate::mission::{self, Flight, Mission, PathGrid, Status};
 use std::sync::{Arc, Mutex};
 
 /// A design flown as a nominal, and its recorded flight.
@@ -26,6 +26,13 @@ pub struct Shooting {
     nominals: Mutex<Vec<Arc<Nominal>>>,
     /// Some integration controls its error, so perturbed flights replay a nominal's steps.
     adaptive: bool,
+    /// The discretization every flight of an adaptive mission replays: the nominal whose
+    /// error control chose the steps (see [`Shooting::refresh`]).
+    reference: Mutex<Option<Arc<Nominal>>>,
+    /// Where the path limits are sampled, if not at every step.
+    path_grid: Option<PathGrid>,
+    /// The earth's reference radius, for altitudes (m).
+    surface_m: f64,
     pub objective: Objective,
     pub terminal: Vec<TerminalConstraint>,
     pub event: Vec<EventConstraint>,
@@ -34,6 +41,10 @@ pub struct Shooting {
     objective_scale: f64,
     pub settings: Settings,
 }
+
+/// Largest error estimate of a replayed step, relative to the tolerance, before the steps are
+/// chosen afresh (error control accepts up to 1).
+const STEP_ERROR_LIMIT: f64 = 10.0;
 
 /// Nominals kept: with spare threads a line search flies two trial points at once, and the
 /// one accepted need not be the newest.
@@ -52,18 +63,49 @@ pub enum ShootingError {
 /// between the largest sample and that plus ln(samples near it) / rho.
 const KS_RHO: f64 = 50.0;
 
-/// Kreisselmeier-Steinhauser envelope of samples, max g + ln(sum exp(rho (g - max g))) / rho
-/// (Kreisselmeier & Steinhauser 1979): smooth where the largest sample changes, never below it;
-/// -1 (inactive) without samples.
-fn ks_max(g: &[f64], rho: f64) -> f64 {
-    if g.iter().any(|x| x.is_nan()) {
+/// Kreisselmeier-Steinhauser envelope of samples g with weights w,
+/// max g + ln(sum w exp(rho (g - max g))) / rho (Kreisselmeier & Steinhauser 1979): smooth
+/// where the largest sample changes, never below the largest of weight 1; -1 (inactive)
+/// without samples.
+fn ks_max(samples: &[(f64, f64)], rho: f64) -> f64 {
+    if samples.iter().any(|(g, _)| g.is_nan()) {
         return f64::NAN;
     }
-    let top = g.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let top = samples
+        .iter()
+        .map(|&(g, _)| g)
+        .fold(f64::NEG_INFINITY, f64::max);
     if !top.is_finite() {
-        return if g.is_empty() { -1.0 } else { top };
+        return if samples.is_empty() { -1.0 } else { top };
     }
-    top + g.iter().map(|&x| (rho * (x - top)).exp()).sum::<f64>().ln() / rho
+    let sum: f64 = samples
+        .iter()
+        .map(|&(g, w)| w * (rho * (g - top)).exp())
+        .sum();
+    top + sum.ln() / rho
+}
+
+/// Designs equal to the bit.
+fn same_design(a: &[f64], b: &[f64]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(p, q)| p.to_bits() == q.to_bits())
+}
+
+/// The path limits' sampling grid, if they are not sampled at every step: with
+/// `path_sample_s`, or on adaptive steps (which move from one design to the next).
+fn path_grid(mission: &Mission, f: &Formulation) -> Option<PathGrid> {
+    let step_s = match f.settings.path_sample_s {
+        _ if f.path.is_empty() => return None,
+        Some(dt) => dt,
+        None if mission.adaptive() => DEFAULT_PATH_SAMPLE_S,
+        None => return None,
+    };
+    let mut phases = vec![false; mission.phases.len()];
+    for c in &f.path {
+        for k in path_phases(c, phases.len()) {
+            phases[k] = true;
+        }
+    }
+    Some(PathGrid { step_s, phases })
 }
 
 /// The phases a path limit applies in.
@@ -79,6 +121,9 @@ impl Shooting {
             start,
             nominals: Mutex::new(Vec::new()),
             adaptive: mission.adaptive(),
+            reference: Mutex::new(None),
+            path_grid: path_grid(mission, f),
+            surface_m: mission.env.earth.reference_radius(),
             objective: f.objective,
             terminal: f.terminal.clone(),
             event: f.event.clone(),
@@ -88,9 +133,12 @@ impl Shooting {
             settings: f.settings,
         };
         let x0 = shooting.initial();
-        let (f0, _, _) = shooting
-            .evaluate_physical(&x0)
-            .map_err(|e| ShootingError::Flight(format!("the starting design does not fly: {e}")))?;
+        let does_not_fly =
+            |e| ShootingError::Flight(format!("the starting design does not fly: {e}"));
+        if shooting.adaptive {
+            shooting.discretize(&x0).map_err(does_not_fly)?;
+        }
+        let (f0, _, _) = shooting.evaluate_physical(&x0).map_err(does_not_fly)?;
         shooting.objective_scale = f.objective.scale.unwrap_or(f0.abs().max(1e-9));
         Ok(shooting)
     }
@@ -110,11 +158,13 @@ impl Shooting {
         sign * scaled * self.objective_scale
     }
 
-    /// The mission flown by design `x`; `every_step` records each integrator step (for path limits).
-    pub fn mission(&self, x: &[f64], every_step: bool) -> Result<Mission, ShootingError> {
+    /// The mission flown by design `x`; `for_limits` records what the path limits sample (each
+    /// integrator step, or the path grid) instead of the file's output sampling.
+    pub fn mission(&self, x: &[f64], for_limits: bool) -> Result<Mission, ShootingError> {
         let mut m = self.start.mission(x)?;
-        if every_step {
+        if for_limits {
             m.output_interval_s = None;
+            m.path_grid = self.path_grid.clone();
         }
         Ok(m)
     }
@@ -126,10 +176,20 @@ impl Shooting {
             return Ok(n);
         }
         let rows = self.newest().map_or(0, |n| n.recorded.flight.records.len());
+        let rows = mission::expected_rows(rows);
         let m = self.mission(x, true)?;
+        let reference = self
+            .reference
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .clone();
+        let recorded = match reference {
+            Some(r) => mission::fly_replaying(&m, &r.recorded, rows),
+            None => mission::fly_recording(&m, rows),
+        };
         let n = Arc::new(Nominal {
             design: x.to_vec(),
-            recorded: mission::fly_recording(&m, mission::expected_rows(rows)),
+            recorded,
         });
         // The list only ever holds finished flights, so a panic elsewhere leaves it usable.
         let mut kept = self.nominals.lock().unwrap_or_else(|e| e.into_inner());
@@ -140,16 +200,52 @@ impl Shooting {
         Ok(n)
     }
 
+    /// Makes the steps error control chooses for design `x` those every flight replays (an
+    /// adaptive mission's); the nominals flown on others are dropped. Nothing changes if they
+    /// are `x`'s already.
+    fn discretize(&self, x: &[f64]) -> Result<(), ShootingError> {
+        let mut reference = self.reference.lock().unwrap_or_else(|e| e.into_inner());
+        if reference
+            .as_ref()
+            .is_some_and(|r| same_design(&r.design, x))
+        {
+            return Ok(());
+        }
+        let rows = self.newest().map_or(0, |n| n.recorded.flight.records.len());
+        let m = self.mission(x, true)?;
+        let n = Arc::new(Nominal {
+            design: x.to_vec(),
+            recorded: mission::fly_recording(&m, mission::expected_rows(rows)),
+        });
+        check(&n.recorded.flight)?;
+        *reference = Some(n);
+        self.nominals
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .clear();
+        Ok(())
+    }
+
+    /// Whether the steps replayed at design `x` (chosen at another) have outgrown the
+    /// tolerance: a step's error estimate above [`STEP_ERROR_LIMIT`] times it. If so, the
+    /// steps are chosen afresh at `x` ([`Shooting::discretize`]).
+    pub fn refresh(&self, x: &[f64]) -> bool {
+        if !self.adaptive {
+            return false;
+        }
+        let Ok(n) = self.nominal(x) else {
+            return false;
+        };
+        n.recorded.flight.step_error > STEP_ERROR_LIMIT && self.discretize(x).is_ok()
+    }
+
     /// The kept nominal of design `x`, if any.
     fn kept(&self, x: &[f64]) -> Option<Arc<Nominal>> {
-        let same = |n: &Nominal| {
-            n.design
-                .iter()
-                .zip(x)
-                .all(|(a, b)| a.to_bits() == b.to_bits())
-        };
         let kept = self.nominals.lock().unwrap_or_else(|e| e.into_inner());
-        kept.iter().rev().find(|n| same(n)).cloned()
+        kept.iter()
+            .rev()
+            .find(|n| same_design(&n.design, x))
+            .cloned()
     }
 
     /// The nominal flown last.
@@ -164,11 +260,10 @@ impl Shooting {
         !self.adaptive && self.start.variables[i].first_phase == 0
     }
 
-    /// Fly design `x` from launch (error control choosing the Dormand-Prince steps).
+    /// Fly design `x` from launch (on an adaptive mission, on the reference's steps).
     pub fn fly(&self, x: &[f64]) -> Result<(Mission, Flight), ShootingError> {
-        let m = self.mission(x, true)?;
-        let flight = self.nominal(x)?.recorded.flight.clone();
-        completed(m, flight)
+        let flight = completed(self.flown(x, None)?)?.flight().clone();
+        Ok((self.mission(x, true)?, flight))
     }
 
     /// Fly design `x`, a perturbation of design `base`, on `base`'s discretization
@@ -179,31 +274,40 @@ impl Shooting {
         x: &[f64],
         base: &[f64],
     ) -> Result<(Mission, Flight), ShootingError> {
-        let m = self.mission(x, true)?;
+        let flight = completed(self.flown(x, Some(base))?)?.flight().clone();
+        Ok((self.mission(x, true)?, flight))
+    }
+
+    /// Design `x` flown as a nominal, or as a perturbation of design `base` if given.
+    fn flown(&self, x: &[f64], base: Option<&[f64]>) -> Result<Flown, ShootingError> {
+        let Some(base) = base else {
+            return Ok(Flown::Nominal(self.nominal(x)?));
+        };
         let changed: Vec<usize> = (0..x.len())
             .filter(|&i| x[i].to_bits() != base[i].to_bits())
             .collect();
+        let m = self.mission(x, true)?;
         if !changed.is_empty() && changed.iter().all(|&i| self.alone(i)) {
             let rows = self.newest().map_or(0, |n| n.recorded.flight.records.len());
-            let flight = mission::fly_sized(&m, mission::expected_rows(rows));
-            return completed(m, flight);
+            return Ok(Flown::Own(mission::fly_sized(
+                &m,
+                mission::expected_rows(rows),
+            )));
         }
         let n = self.nominal(base)?;
         let phase = changed
             .iter()
             .map(|&i| self.start.variables[i].first_phase)
             .min();
-        let flight = match phase {
-            Some(k) => mission::fly_near(&m, &n.recorded, k),
-            None => n.recorded.flight.clone(),
-        };
-        completed(m, flight)
+        Ok(match phase {
+            Some(k) => Flown::Own(mission::fly_near(&m, &n.recorded, k)),
+            None => Flown::Nominal(n),
+        })
     }
 
     /// Unscaled objective value, equality and inequality constraints (scaled to order one).
     pub fn evaluate_physical(&self, x: &[f64]) -> Result<(f64, Vec<f64>, Vec<f64>), ShootingError> {
-        let (m, flight) = self.fly(x)?;
-        self.values(x, &m, &flight)
+        self.values(x, completed(self.flown(x, None)?)?.flight())
     }
 
     /// [`Shooting::evaluate_physical`] of `x`, a perturbation of `base`
@@ -213,18 +317,16 @@ impl Shooting {
         x: &[f64],
         base: &[f64],
     ) -> Result<(f64, Vec<f64>, Vec<f64>), ShootingError> {
-        let (m, flight) = self.fly_perturbed(x, base)?;
-        self.values(x, &m, &flight)
+        self.values(x, completed(self.flown(x, Some(base))?)?.flight())
     }
 
-    /// The objective and constraints of design `x` from its mission `m` and flight.
+    /// The objective and constraints of design `x` from its flight.
     fn values(
         &self,
         x: &[f64],
-        m: &Mission,
         flight: &Flight,
     ) -> Result<(f64, Vec<f64>, Vec<f64>), ShootingError> {
-        let surface = m.env.earth.reference_radius();
+        let surface = self.surface_m;
         let last = flight
             .last()
             .ok_or_else(|| ShootingError::Flight("the flight has no points".into()))?;
@@ -253,11 +355,15 @@ impl Shooting {
                 })?;
             bounded(c.quantity.value(&at.point, surface), c.bound, c.scale);
         }
+        let mut weights = vec![1.0; flight.records.len()];
+        for &(i, w) in &flight.tapered {
+            weights[i] = w;
+        }
         for c in &self.path {
-            let mut samples: Vec<Vec<f64>> = vec![Vec::new(); self.phases];
-            for r in &flight.records {
+            let mut samples: Vec<Vec<(f64, f64)>> = vec![Vec::new(); self.phases];
+            for (r, &w) in flight.records.iter().zip(&weights) {
                 let v = c.quantity.value(&r.point, surface);
-                samples[r.phase].push(c.scaled(v, r.point.f.q_pa));
+                samples[r.phase].push((c.scaled(v, r.point.f.q_pa), w));
             }
             ineq.extend(
                 path_phases(c, self.phases)
@@ -336,7 +442,13 @@ impl Shooting {
 }
 
 /// The flight, if it completed.
-fn completed(m: Mission, flight: Flight) -> Result<(Mission, Flight), ShootingError> {
+fn completed(flown: Flown) -> Result<Flown, ShootingError> {
+    check(flown.flight())?;
+    Ok(flown)
+}
+
+/// Whether the flight completed.
+fn check(flight: &Flight) -> Result<(), ShootingError> {
     if flight.status != Status::Completed {
         return Err(ShootingError::Flight(format!(
             "flight {}: {}",
@@ -344,7 +456,23 @@ fn completed(m: Mission, flight: Flight) -> Result<(Mission, Flight), ShootingEr
             flight.reason
         )));
     }
-    Ok((m, flight))
+    Ok(())
+}
+
+/// A flight of the shooting's own, or a kept nominal's (one at a time, so never boxed).
+#[allow(clippy::large_enum_variant)]
+enum Flown {
+    Own(Flight),
+    Nominal(Arc<Nominal>),
+}
+
+impl Flown {
+    fn flight(&self) -> &Flight {
+        match self {
+            Flown::Own(f) => f,
+            Flown::Nominal(n) => &n.recorded.flight,
+        }
+    }
 }
 
 impl Nlp for Shooting {
@@ -393,8 +521,21 @@ impl Nlp for Shooting {
         self.scaled(self.evaluate_physical_perturbed(&self.unscale(y), &self.unscale(base)))
     }
 
+    fn adaptive(&self) -> bool {
+        self.adaptive
+    }
+
     fn perturbed_alone(&self, index: usize) -> bool {
         self.alone(index)
+    }
+
+    fn refresh(&self, y: &[f64]) -> bool {
+        Shooting::refresh(self, &self.unscale(y))
+    }
+
+    fn discretize_at(&self, y: &[f64]) {
+        // A design that does not fly keeps the steps there are.
+        let _ = self.discretize(&self.unscale(y));
     }
 
     /// The share of the newest nominal's flight from the phase variable `index` first changes.

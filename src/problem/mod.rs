@@ -218,6 +218,7 @@ impl ProblemConfig {
             integrator,
             max_time_s,
             output_interval_s,
+            path_grid: None,
         };
         Ok((mission, laws))
     }

@@ -118,7 +118,12 @@ pub struct OptimizerSettingsConfig {
     pub finite_difference: FiniteDifference,
     /// Finite-difference step on the scaled variables (dimensionless).
     pub fd_step: Option<f64>,
+    /// Spacing of the path limits' samples from each segment's start (s).
+    pub path_sample_s: Option<f64>,
 }
+
+/// Finest path-limit sampling: a million samples per 1000 s.
+const MIN_PATH_SAMPLE_S: f64 = 1e-3;
 
 /// The designable keys, for messages about a path that is not one.
 const DESIGNABLE: &str =
@@ -669,7 +674,18 @@ impl OptimizerSettingsConfig {
                 format!("must be below 1 (it is a step on the scaled variables), got {h}"),
             ));
         }
+        let path_sample_s = self
+            .path_sample_s
+            .map(|v| match positive(&k("path_sample_s"), v)? {
+                v if v < MIN_PATH_SAMPLE_S => Err(invalid(
+                    k("path_sample_s"),
+                    format!("must be at least {MIN_PATH_SAMPLE_S} s, got {v:e}"),
+                )),
+                v => Ok(v),
+            })
+            .transpose()?;
         Ok(Settings {
+            path_sample_s,
             max_iterations: self.max_iterations,
             optimality_tolerance: tolerance("optimality_tolerance", self.optimality_tolerance)?,
             feasibility_tolerance: tolerance("feasibility_tolerance", self.feasibility_tolerance)?,

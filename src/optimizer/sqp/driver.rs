@@ -67,6 +67,9 @@ pub struct Sqp {
     #[serde(default)]
     pub(super) short_steps: u32,
     pub(super) evaluations: u64,
+    /// The last point at which the problem chose its discretization afresh ([`Nlp::refresh`]).
+    #[serde(default)]
+    pub(super) discretized_at: Option<Vec<f64>>,
     /// Neighbours of trial points flown on spare threads while the trial was, for the
     /// derivatives at the one accepted.
     #[serde(skip)]
@@ -103,6 +106,7 @@ impl Sqp {
             quiet_steps: 0,
             short_steps: 0,
             evaluations: 0,
+            discretized_at: None,
             ahead: Vec::new(),
             backtracked: false,
             history: Vec::new(),
@@ -557,6 +561,10 @@ impl<P: Nlp> Solver<P, SqpState> for Sqp {
             return self.exit(state, record, status, message);
         }
 
+        if let (Some(x), Some(p)) = (&self.discretized_at, problem.problem.as_ref()) {
+            // After a resume from a checkpoint the problem has its starting discretization.
+            p.discretize_at(x);
+        }
         let search = LineSearch {
             d: &d,
             merit0: record.merit,
@@ -567,8 +575,8 @@ impl<P: Nlp> Solver<P, SqpState> for Sqp {
         record.evaluations = self.evaluations;
         let Accepted {
             x,
-            eval,
-            merit,
+            mut eval,
+            mut merit,
             alpha,
             corrected,
         } = match searched {
@@ -583,6 +591,25 @@ impl<P: Nlp> Solver<P, SqpState> for Sqp {
             }
         };
 
+        if problem.problem.as_ref().is_some_and(|p| p.refresh(&x)) {
+            self.discretized_at = Some(x.clone());
+            match self.evaluate(problem, &x)? {
+                Ok(e) => {
+                    merit = self.merit(&e);
+                    eval = e;
+                }
+                Err(e) => {
+                    let status = SqpStatus::EvaluationFailed {
+                        reason: format!(
+                            "at the point accepted by the line search (step {alpha:.3e}), on the steps chosen afresh there: {e}"
+                        ),
+                    };
+                    let message = format!("{status}; the result is the iterate before that step");
+                    record.evaluations = self.evaluations;
+                    return self.exit(state, record, status, message);
+                }
+            }
+        }
         let deriv = match self.derivatives(problem, &x, &eval)? {
             Ok(dv) => dv,
             Err(e) => {
