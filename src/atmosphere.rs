@@ -6,10 +6,10 @@
 
 use std::sync::LazyLock;
 
-use crate::interp::{bracket, hermite, pchip_slopes, Table1, TableError};
+use crate::interp::{bracket, hermite, pchip_slopes, Hint, Table1, TableError};
 
 /// Local air properties.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct AirState {
     pub density_kg_m3: f64,
     pub pressure_pa: f64,
@@ -152,23 +152,42 @@ const THERMOSPHERE_ROWS: [(f64, f64, f64); 22] = [
 /// 5e-7 relative there (rounding of Table 8 and of T7 in the standard).
 #[inline]
 pub fn us1976(geometric_altitude_m: f64) -> AirState {
+    us1976_near(geometric_altitude_m, &Hint::default())
+}
+
+/// [`us1976`], the layer (or Table I interval) search starting from `hint`'s.
+#[inline]
+pub fn us1976_near(geometric_altitude_m: f64, hint: &Hint) -> AirState {
     if geometric_altitude_m < Z7_M {
-        homosphere(geometric_altitude_m)
+        homosphere(geometric_altitude_m, hint)
     } else {
-        thermosphere(geometric_altitude_m)
+        thermosphere(geometric_altitude_m, hint)
     }
 }
 
+/// Index of the layer holding geopotential height h: the last whose base is at or below h
+/// (the first below its base); tries `hint`'s first.
+fn layer_index(h: f64, hint: &Hint) -> usize {
+    let k = hint.get();
+    let top = LAYERS.len() - 1;
+    let index = if k <= top && LAYERS[k].base_m <= h && (k == top || h < LAYERS[k + 1].base_m) {
+        k
+    } else {
+        LAYERS.partition_point(|l| l.base_m <= h).saturating_sub(1)
+    };
+    hint.set(index);
+    index
+}
+
 /// USSA76 below 86 km (input clamped at -5 km).
-fn homosphere(geometric_altitude_m: f64) -> AirState {
+fn homosphere(geometric_altitude_m: f64, hint: &Hint) -> AirState {
     let z = if geometric_altitude_m < Z_MIN_M {
         Z_MIN_M
     } else {
         geometric_altitude_m
     };
     let h = geopotential_height(z);
-    let index = LAYERS.partition_point(|l| l.base_m <= h).saturating_sub(1);
-    let layer = &LAYERS[index];
+    let layer = &LAYERS[layer_index(h, hint)];
     let t_m = molecular_scale_temperature(layer, h);
     let p = layer_pressure(layer, h, t_m);
     AirState {
@@ -283,7 +302,7 @@ struct Thermosphere {
 
 /// Built once from the constant rows; the 86 km knot is the homosphere value there.
 static THERMOSPHERE: LazyLock<Thermosphere> = LazyLock::new(|| {
-    let base = homosphere(Z7_M);
+    let base = homosphere(Z7_M, &Hint::default());
     let rows: Vec<(f64, f64, f64)> = std::iter::once((Z7_M, base.pressure_pa, base.density_kg_m3))
         .chain(
             THERMOSPHERE_ROWS
@@ -312,9 +331,9 @@ static THERMOSPHERE: LazyLock<Thermosphere> = LazyLock::new(|| {
 });
 
 /// USSA76 at and above 86 km (see [`us1976`]).
-fn thermosphere(z: f64) -> AirState {
+fn thermosphere(z: f64, hint: &Hint) -> AirState {
     let th = &*THERMOSPHERE;
-    let b = bracket(&th.z_m, z);
+    let b = bracket(&th.z_m, z, hint);
     let (ln_p, molar_mass) = if b.lo == b.hi {
         // At a clamped end: exponential decay with the end knot's scale height.
         (
@@ -417,10 +436,16 @@ impl AtmosphereTable {
 
     /// Air state at geometric altitude z (m).
     pub fn at(&self, geometric_altitude_m: f64) -> AirState {
-        let t = self.temperature.linear(geometric_altitude_m);
+        self.at_near(geometric_altitude_m, &Hint::default())
+    }
+
+    /// [`AtmosphereTable::at`], the searches starting from `hint`'s interval (the columns
+    /// share their altitudes, so one hint serves all three).
+    pub fn at_near(&self, geometric_altitude_m: f64, hint: &Hint) -> AirState {
+        let t = self.temperature.linear_near(geometric_altitude_m, hint);
         AirState {
-            density_kg_m3: self.density.log_linear(geometric_altitude_m),
-            pressure_pa: self.pressure.log_linear(geometric_altitude_m),
+            density_kg_m3: self.density.log_linear_near(geometric_altitude_m, hint),
+            pressure_pa: self.pressure.log_linear_near(geometric_altitude_m, hint),
             temperature_k: t,
             speed_of_sound_m_s: speed_of_sound(t, M0),
         }
@@ -449,8 +474,14 @@ pub enum Atmosphere {
 impl Atmosphere {
     /// Air state at geometric altitude z (m).
     pub fn at(&self, geometric_altitude_m: f64) -> AirState {
+        self.at_near(geometric_altitude_m, &Hint::default())
+    }
+
+    /// [`Atmosphere::at`], table searches starting from `hint`'s interval.
+    #[inline]
+    pub fn at_near(&self, geometric_altitude_m: f64, hint: &Hint) -> AirState {
         match self {
-            Self::Us1976 => us1976(geometric_altitude_m),
+            Self::Us1976 => us1976_near(geometric_altitude_m, hint),
             Self::Exponential {
                 density0_kg_m3,
                 scale_height_m,
@@ -465,7 +496,7 @@ impl Atmosphere {
                 temperature_k: temperature_for_speed_of_sound(*speed_of_sound_m_s),
                 speed_of_sound_m_s: *speed_of_sound_m_s,
             },
-            Self::Table(table) => table.at(geometric_altitude_m),
+            Self::Table(table) => table.at_near(geometric_altitude_m, hint),
             Self::Vacuum => AirState {
                 density_kg_m3: 0.0,
                 pressure_pa: 0.0,
@@ -555,8 +586,9 @@ mod tests {
     fn thermosphere_slope_matches_homosphere_at_86_km() {
         // d(ln p)/dz just below 86 km equals the hydrostatic knot slope used above.
         let dz = 0.01;
-        let below =
-            (homosphere(Z7_M).pressure_pa.ln() - homosphere(Z7_M - dz).pressure_pa.ln()) / dz;
+        let below = (homosphere(Z7_M, &Hint::default()).pressure_pa.ln()
+            - homosphere(Z7_M - dz, &Hint::default()).pressure_pa.ln())
+            / dz;
         assert_relative_eq!(below, THERMOSPHERE.dln_p_dz[0], max_relative = 1e-6);
     }
 }

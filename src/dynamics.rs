@@ -7,13 +7,13 @@ use std::cell::RefCell;
 use crate::atmosphere::{AirState, Atmosphere};
 use crate::earth::{Earth, G0};
 use crate::integrators::{System, Vector};
-use crate::interp::Table1;
+use crate::interp::{Hint, Table1};
 use crate::orbit;
 use crate::steering::{Steering, SteeringInput};
-use crate::vehicle::{Aero, Engine, ThrustCurve};
+use crate::vehicle::{Aero, AeroHints, Engine, ThrustCurve};
 
 /// The flight state `X = [Vr, Vv, r, nu, m]` of the equations of motion (docs/physics.md §1).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct State {
     /// Radial inertial velocity Vr.
     pub vr_m_s: f64,
@@ -48,6 +48,18 @@ impl Vector for State {
             mass_kg: f(4),
         }
     }
+    /// The trait's sums, component by component, without indexing.
+    #[inline]
+    fn add_scaled_sum(&self, h: f64, terms: &[(f64, &Self)]) -> Self {
+        let sum = |f: fn(&State) -> f64| terms.iter().map(|(c, k)| c * f(k)).sum::<f64>();
+        State {
+            vr_m_s: self.vr_m_s + h * sum(|k| k.vr_m_s),
+            vv_m_s: self.vv_m_s + h * sum(|k| k.vv_m_s),
+            r_m: self.r_m + h * sum(|k| k.r_m),
+            nu_rad: self.nu_rad + h * sum(|k| k.nu_rad),
+            mass_kg: self.mass_kg + h * sum(|k| k.mass_kg),
+        }
+    }
 }
 
 /// The flight plane: launch latitude `lat0` and inertial azimuth `az0` (rad).
@@ -58,7 +70,7 @@ pub struct Plane {
 }
 
 /// Where along the plane the vehicle is.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Geometry {
     /// Geocentric latitude (rad), its sine and cosine.
     pub lat: f64,
@@ -219,18 +231,49 @@ impl Burning<'_> {
 pub struct Segment<'a> {
     pub env: &'a Environment,
     pub aero: Option<&'a Aero>,
-    pub engines: Vec<Burning<'a>>,
+    engines: Vec<Burning<'a>>,
+    /// Per engine in `engines`: its throttled vacuum thrust and mass flow where both its curves
+    /// are constant, else the searches in its thrust and Isp tables.
+    rates: Vec<Rate>,
     pub steering: &'a Steering,
     /// Time the steering law was engaged.
     pub steering_start_s: f64,
     frame: Frame,
+    hints: Hints,
     /// The last (t, x) evaluated and its forces: an integrator step's end state is also the next
     /// step's first stage, the event functions' and the output's point.
-    last: RefCell<Option<(f64, State, Forces)>>,
+    last: RefCell<Last>,
+}
+
+/// A burning engine's thrust and mass flow, fixed or from its tables.
+enum Rate {
+    /// T_vac * throttle and mdot * throttle.
+    Fixed {
+        vac_thrust_n: f64,
+        mass_flow_kg_s: f64,
+    },
+    Tables([Hint; 2]),
+}
+
+/// Where the segment's table searches last landed.
+#[derive(Default)]
+struct Hints {
+    air: Hint,
+    steering: Hint,
+    aero: AeroHints,
+}
+
+/// The remembered evaluation (`valid` false before the first).
+#[derive(Default)]
+struct Last {
+    valid: bool,
+    t: f64,
+    x: State,
+    f: Forces,
 }
 
 /// Forces and kinematics at one instant (everything the EOM needs).
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, Default)]
 pub struct Forces {
     pub geometry: Geometry,
     pub altitude_m: f64,
@@ -280,14 +323,26 @@ impl<'a> Segment<'a> {
         steering: &'a Steering,
         steering_start_s: f64,
     ) -> Segment<'a> {
+        let rates = engines
+            .iter()
+            .map(|b| match (&b.engine.thrust_vac_n, &b.engine.isp_vac_s) {
+                (ThrustCurve::Constant(thrust), ThrustCurve::Constant(_)) => Rate::Fixed {
+                    vac_thrust_n: thrust * b.throttle,
+                    mass_flow_kg_s: b.engine.mass_flow(0.0) * b.throttle,
+                },
+                _ => Rate::Tables(Default::default()),
+            })
+            .collect();
         Segment {
             env,
             aero,
             engines,
+            rates,
             steering,
             steering_start_s,
             frame: env.frame(),
-            last: RefCell::new(None),
+            hints: Hints::default(),
+            last: RefCell::default(),
         }
     }
 
@@ -330,34 +385,60 @@ impl<'a> Segment<'a> {
     }
 
     /// `use_forces` applied to the forces at (t, x), remembered or evaluated.
-    fn with_forces<R>(&self, t: f64, x: &State, use_forces: impl FnOnce(&Forces) -> R) -> R {
-        if let Some((t0, x0, f)) = &*self.last.borrow() {
-            if t0.to_bits() == t.to_bits() && same_state(x0, x) {
-                return use_forces(f);
-            }
-        }
+    #[inline]
+    pub fn with_forces<R>(&self, t: f64, x: &State, use_forces: impl FnOnce(&Forces) -> R) -> R {
         let mut last = self.last.borrow_mut();
-        let (_, _, f) = last.insert((t, *x, self.evaluate(t, x)));
-        use_forces(f)
+        if !(last.valid && last.t.to_bits() == t.to_bits() && same_state(&last.x, x)) {
+            self.evaluate(t, x, &mut last.f);
+            (last.valid, last.t, last.x) = (true, t, *x);
+        }
+        use_forces(&last.f)
+    }
+
+    /// The air at geometric altitude z (m).
+    pub fn air(&self, altitude_m: f64) -> AirState {
+        self.env.atmosphere.at_near(altitude_m, &self.hints.air)
+    }
+
+    /// Drag and lift (N), see [`Aero::forces`]; none without aerodynamics.
+    pub fn aero_forces(&self, q: f64, mach: f64, alpha: f64, mass_kg: f64) -> (f64, f64) {
+        match self.aero {
+            Some(aero) => aero.forces(q, mach, alpha, mass_kg, &self.hints.aero),
+            None => (0.0, 0.0),
+        }
     }
 
     /// Thrust (N) and mass flow (kg/s) of the burning engines together at time `t` and ambient
     /// pressure `pressure_pa`.
+    #[inline]
     pub fn propulsion(&self, t: f64, pressure_pa: f64) -> (f64, f64) {
         let (mut thrust_n, mut mass_flow_kg_s) = (0.0, 0.0);
-        for b in &self.engines {
-            let tb = b.burn_time(t);
-            thrust_n += b.engine.thrust(tb, b.throttle, pressure_pa);
-            mass_flow_kg_s += b.engine.mass_flow(tb) * b.throttle;
+        for (b, rate) in self.engines.iter().zip(&self.rates) {
+            let (vac_thrust_n, mass_flow) = match rate {
+                Rate::Fixed {
+                    vac_thrust_n,
+                    mass_flow_kg_s,
+                } => (*vac_thrust_n, *mass_flow_kg_s),
+                Rate::Tables(hints) => {
+                    let tb = b.burn_time(t);
+                    (
+                        b.engine.thrust_vac_n.at_near(tb, &hints[0]) * b.throttle,
+                        b.engine.mass_flow_near(tb, hints) * b.throttle,
+                    )
+                }
+            };
+            thrust_n += b.engine.delivered(vac_thrust_n, pressure_pa);
+            mass_flow_kg_s += mass_flow;
         }
         (thrust_n, mass_flow_kg_s)
     }
 
-    fn evaluate(&self, t: f64, x: &State) -> Forces {
+    /// The forces at (t, x), written to `out`.
+    fn evaluate(&self, t: f64, x: &State, out: &mut Forces) {
         let env = self.env;
         let geometry = self.frame.geometry(x.nu_rad);
         let altitude_m = env.altitude(x.r_m, &geometry);
-        let air = env.atmosphere.at(altitude_m);
+        let air = self.air(altitude_m);
         let (ar, ah, ao) = env.air_velocity(x, &geometry, altitude_m);
         let air_speed = (ar * ar + ah * ah + ao * ao).sqrt();
         // In-plane direction of the air-relative velocity; at rest relative to the air use the inertial one.
@@ -367,15 +448,18 @@ impl<'a> Segment<'a> {
         } else {
             ar.atan2(ah)
         };
-        let pitch_rad = self.steering.pitch(&SteeringInput {
-            elapsed_s: t - self.steering_start_s,
-            nu_rad: x.nu_rad,
-            vr_m_s: x.vr_m_s,
-            vv_m_s: x.vv_m_s,
-            air_flight_path_angle_rad: air_fpa,
-            air_at_rest,
-            altitude_m,
-        });
+        let pitch_rad = self.steering.pitch(
+            &SteeringInput {
+                elapsed_s: t - self.steering_start_s,
+                nu_rad: x.nu_rad,
+                vr_m_s: x.vr_m_s,
+                vv_m_s: x.vv_m_s,
+                air_flight_path_angle_rad: air_fpa,
+                air_at_rest,
+                altitude_m,
+            },
+            &self.hints.steering,
+        );
         let alpha_rad = wrap_angle(pitch_rad - air_fpa);
         let q_pa = 0.5 * air.density_kg_m3 * air_speed * air_speed;
         let mach = if air.speed_of_sound_m_s > 0.0 {
@@ -383,12 +467,13 @@ impl<'a> Segment<'a> {
         } else {
             0.0
         };
-        let (drag_n, lift_n) = match self.aero {
-            Some(aero) if q_pa > 0.0 => aero.forces(q_pa, mach, alpha_rad, x.mass_kg),
-            _ => (0.0, 0.0),
+        let (drag_n, lift_n) = if q_pa > 0.0 {
+            self.aero_forces(q_pa, mach, alpha_rad, x.mass_kg)
+        } else {
+            (0.0, 0.0)
         };
         let (thrust_n, mass_flow_kg_s) = self.propulsion(t, air.pressure_pa);
-        Forces {
+        *out = Forces {
             geometry,
             altitude_m,
             air,
@@ -403,7 +488,7 @@ impl<'a> Segment<'a> {
             drag_n,
             lift_n,
             gravity: env.earth.gravity(x.r_m, geometry.sin_lat, geometry.cos_lat),
-        }
+        };
     }
 
     /// Every derived quantity at (t, x).
@@ -423,7 +508,12 @@ impl<'a> Segment<'a> {
 /// Angle in (-pi, pi].
 fn wrap_angle(a: f64) -> f64 {
     let two_pi = 2.0 * std::f64::consts::PI;
-    a - two_pi * ((a + std::f64::consts::PI) / two_pi).floor()
+    let turns = (a + std::f64::consts::PI) / two_pi;
+    // floor(turns) = 0 there, and a - 2 pi * 0 is a: the same bits without the floor call.
+    if (0.0..1.0).contains(&turns) {
+        return a;
+    }
+    a - two_pi * turns.floor()
 }
 
 impl System<State> for Segment<'_> {

@@ -1,7 +1,10 @@
 //! Lookup tables: 1-D linear, log-linear and monotone cubic (PCHIP), 2-D bilinear.
 //!
 //! All lookups clamp to the end values outside the breakpoint range, use a
-//! binary search and allocate nothing.
+//! binary search (the `_near` ones first try the interval of a [`Hint`]) and allocate
+//! nothing.
+
+use std::cell::Cell;
 
 /// Why a table could not be built.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -64,7 +67,13 @@ impl Table1 {
     /// Piecewise-linear interpolation, clamped outside the range.
     #[inline]
     pub fn linear(&self, x: f64) -> f64 {
-        let b = bracket(&self.x, x);
+        self.linear_near(x, &Hint::default())
+    }
+
+    /// [`Table1::linear`], the search starting from `hint`'s interval.
+    #[inline]
+    pub fn linear_near(&self, x: f64, hint: &Hint) -> f64 {
+        let b = bracket(&self.x, x, hint);
         lerp(self.y[b.lo], self.y[b.hi], b.t)
     }
 
@@ -72,7 +81,12 @@ impl Table1 {
     ///
     /// Segments with a non-positive end value fall back to linear interpolation.
     pub fn log_linear(&self, x: f64) -> f64 {
-        let b = bracket(&self.x, x);
+        self.log_linear_near(x, &Hint::default())
+    }
+
+    /// [`Table1::log_linear`], the search starting from `hint`'s interval.
+    pub fn log_linear_near(&self, x: f64, hint: &Hint) -> f64 {
+        let b = bracket(&self.x, x, hint);
         let (y0, y1) = (self.y[b.lo], self.y[b.hi]);
         if y0 > 0.0 && y1 > 0.0 {
             // Geometric interpolation: ln y linear in x.
@@ -87,7 +101,12 @@ impl Table1 {
     /// Monotone data give a monotone interpolant without overshoot
     /// (Fritsch & Carlson 1980); linear data are reproduced exactly.
     pub fn monotone_cubic(&self, x: f64) -> f64 {
-        let b = bracket(&self.x, x);
+        self.monotone_cubic_near(x, &Hint::default())
+    }
+
+    /// [`Table1::monotone_cubic`], the search starting from `hint`'s interval.
+    pub fn monotone_cubic_near(&self, x: f64, hint: &Hint) -> f64 {
+        let b = bracket(&self.x, x, hint);
         if b.lo == b.hi {
             return self.y[b.lo];
         }
@@ -121,10 +140,16 @@ impl Table2 {
     }
 
     /// Bilinear interpolation, each axis clamped to its range.
-    #[inline]
     pub fn bilinear(&self, x: f64, y: f64) -> f64 {
-        let bx = bracket(&self.x, x);
-        let by = bracket(&self.y, y);
+        self.bilinear_near(x, y, &Default::default())
+    }
+
+    /// [`Table2::bilinear`], the searches starting from
+    /// the intervals of `hints` (x, y).
+    #[inline]
+    pub fn bilinear_near(&self, x: f64, y: f64, hints: &[Hint; 2]) -> f64 {
+        let bx = bracket(&self.x, x, &hints[0]);
+        let by = bracket(&self.y, y, &hints[1]);
         let ny = self.y.len();
         let at = |i: usize, j: usize| self.z[i * ny + j];
         let lower = lerp(at(bx.lo, by.lo), at(bx.lo, by.hi), by.t);
@@ -141,11 +166,27 @@ pub(crate) struct Bracket {
     pub t: f64,
 }
 
+/// The interval a lookup last landed in, where the next one starts its search: lookups along
+/// a trajectory mostly stay in it or move to the next. A hint never changes a result.
+#[derive(Debug, Default)]
+pub struct Hint(Cell<usize>);
+
+impl Hint {
+    pub(crate) fn get(&self) -> usize {
+        self.0.get()
+    }
+
+    pub(crate) fn set(&self, k: usize) {
+        self.0.set(k)
+    }
+}
+
 /// Brackets `x` in non-empty, strictly increasing `xs`; clamps outside (then `lo == hi`).
+/// Tries `hint`'s interval and the one after it before a binary search, and keeps the result.
 ///
 /// A NaN query lands in the first segment with `t = NaN`, so NaN propagates.
 #[inline]
-pub(crate) fn bracket(xs: &[f64], x: f64) -> Bracket {
+pub(crate) fn bracket(xs: &[f64], x: f64, hint: &Hint) -> Bracket {
     let last = xs.len().saturating_sub(1);
     if last == 0 || x <= xs[0] {
         return Bracket {
@@ -161,7 +202,17 @@ pub(crate) fn bracket(xs: &[f64], x: f64) -> Bracket {
             t: 0.0,
         };
     }
-    let lo = xs.partition_point(|&b| b <= x).clamp(1, last) - 1;
+    // The lo with xs[lo] <= x < xs[lo + 1], one interval only.
+    let inside = |k: usize| k < last && xs[k] <= x && x < xs[k + 1];
+    let h = hint.get();
+    let lo = if inside(h) {
+        h
+    } else if inside(h + 1) {
+        h + 1
+    } else {
+        xs.partition_point(|&b| b <= x).clamp(1, last) - 1
+    };
+    hint.set(lo);
     let t = (x - xs[lo]) / (xs[lo + 1] - xs[lo]);
     Bracket { lo, hi: lo + 1, t }
 }
@@ -506,7 +557,7 @@ mod tests {
     fn bracket_positions() {
         let xs = [0.0, 1.0, 3.0];
         assert_eq!(
-            bracket(&xs, 1.0),
+            bracket(&xs, 1.0, &Hint::default()),
             Bracket {
                 lo: 1,
                 hi: 2,
@@ -514,13 +565,13 @@ mod tests {
             }
         );
         assert_eq!(
-            bracket(&xs, 2.0),
+            bracket(&xs, 2.0, &Hint::default()),
             Bracket {
                 lo: 1,
                 hi: 2,
                 t: 0.5
             }
         );
-        assert_eq!(bracket(&xs, 3.0).lo, 2);
+        assert_eq!(bracket(&xs, 3.0, &Hint::default()).lo, 2);
     }
 }

@@ -1,6 +1,6 @@
 //! Steering laws: the thrust (pitch) angle above the local horizontal.
 
-use crate::interp::Table1;
+use crate::interp::{Hint, Table1};
 use std::f64::consts::FRAC_PI_2;
 
 /// What a steering law may look at.
@@ -66,8 +66,9 @@ pub enum Steering {
 }
 
 impl Steering {
-    /// Pitch angle (rad) above the local horizontal.
-    pub fn pitch(&self, s: &SteeringInput) -> f64 {
+    /// Pitch angle (rad) above the local horizontal; a table's search starts from `hint`'s
+    /// interval.
+    pub fn pitch(&self, s: &SteeringInput, hint: &Hint) -> f64 {
         match self {
             Steering::Vertical => FRAC_PI_2,
             Steering::PitchOver {
@@ -87,10 +88,10 @@ impl Steering {
                     TableVariable::Altitude => s.altitude_m,
                     TableVariable::Speed => (s.vr_m_s * s.vr_m_s + s.vv_m_s * s.vv_m_s).sqrt(),
                 };
-                lookup(table, v, *cubic)
+                lookup(table, v, *cubic, hint)
             }
             Steering::AlphaTable { table, cubic } => {
-                s.air_flight_path_angle_rad + lookup(table, s.elapsed_s, *cubic)
+                s.air_flight_path_angle_rad + lookup(table, s.elapsed_s, *cubic, hint)
             }
             Steering::LinearTangent { tan0, rate_per_s } => {
                 (tan0 + rate_per_s * s.elapsed_s).atan()
@@ -126,11 +127,11 @@ impl Steering {
     }
 }
 
-fn lookup(table: &Table1, x: f64, cubic: bool) -> f64 {
+fn lookup(table: &Table1, x: f64, cubic: bool, hint: &Hint) -> f64 {
     if cubic {
-        table.monotone_cubic(x)
+        table.monotone_cubic_near(x, hint)
     } else {
-        table.linear(x)
+        table.linear_near(x, hint)
     }
 }
 
@@ -157,8 +158,8 @@ mod tests {
             angle_rad: 0.1,
             rate_rad_s: 0.02,
         };
-        assert!((law.pitch(&input(2.0)) - (FRAC_PI_2 - 0.04)).abs() < 1e-15);
-        assert!((law.pitch(&input(9.0)) - (FRAC_PI_2 - 0.1)).abs() < 1e-15);
+        assert!((law.pitch(&input(2.0), &Hint::default()) - (FRAC_PI_2 - 0.04)).abs() < 1e-15);
+        assert!((law.pitch(&input(9.0), &Hint::default()) - (FRAC_PI_2 - 0.1)).abs() < 1e-15);
     }
 
     #[test]
@@ -168,14 +169,20 @@ mod tests {
             air_flight_path_angle_rad: 0.0,
             ..input(0.0)
         };
-        assert_eq!(Steering::GravityTurn.pitch(&rest), FRAC_PI_2);
-        assert_eq!(Steering::GravityTurn.pitch(&input(0.0)), 0.35);
+        assert_eq!(
+            Steering::GravityTurn.pitch(&rest, &Hint::default()),
+            FRAC_PI_2
+        );
+        assert_eq!(
+            Steering::GravityTurn.pitch(&input(0.0), &Hint::default()),
+            0.35
+        );
     }
 
     #[test]
     fn inertial_fixed_turns_against_downrange() {
         let law = Steering::InertialFixed { pitch_rad: 0.5 };
-        assert!((law.pitch(&input(0.0)) - 0.4).abs() < 1e-15);
+        assert!((law.pitch(&input(0.0), &Hint::default()) - 0.4).abs() < 1e-15);
     }
 
     #[test]
@@ -191,7 +198,11 @@ mod tests {
             d: 0.0,
         };
         for t in [0.0, 50.0, 150.0] {
-            assert!((lt.pitch(&input(t)) - blt.pitch(&input(t))).abs() < 1e-14);
+            assert!(
+                (lt.pitch(&input(t), &Hint::default()) - blt.pitch(&input(t), &Hint::default()))
+                    .abs()
+                    < 1e-14
+            );
         }
     }
 }

@@ -1,7 +1,7 @@
 //! Vehicle: stages with their engines, jettisonable masses, aerodynamics.
 
 use crate::earth::G0;
-use crate::interp::{Table1, Table2};
+use crate::interp::{Hint, Table1, Table2};
 
 /// A stage: structure, propellant and one engine (or a cluster lumped as one).
 #[derive(Debug, Clone, PartialEq)]
@@ -32,9 +32,15 @@ pub enum ThrustCurve {
 
 impl ThrustCurve {
     pub fn at(&self, burn_time_s: f64) -> f64 {
+        self.at_near(burn_time_s, &Hint::default())
+    }
+
+    /// [`ThrustCurve::at`], a table's search starting from `hint`'s interval.
+    #[inline]
+    pub fn at_near(&self, burn_time_s: f64, hint: &Hint) -> f64 {
         match self {
             ThrustCurve::Constant(v) => *v,
-            ThrustCurve::Table(t) => t.linear(burn_time_s),
+            ThrustCurve::Table(t) => t.linear_near(burn_time_s, hint),
         }
     }
 }
@@ -61,13 +67,28 @@ impl Engine {
 
     /// Vacuum mass flow (kg/s) at full throttle: mdot = T_vac / (g0 Isp_vac).
     pub fn mass_flow(&self, burn_time_s: f64) -> f64 {
-        self.thrust_vac_n.at(burn_time_s) / (G0 * self.isp_vac_s.at(burn_time_s))
+        self.mass_flow_near(burn_time_s, &Default::default())
+    }
+
+    /// [`Engine::mass_flow`], the thrust and Isp table searches starting from `hints`'.
+    #[inline]
+    pub fn mass_flow_near(&self, burn_time_s: f64, hints: &[Hint; 2]) -> f64 {
+        self.thrust_vac_n.at_near(burn_time_s, &hints[0])
+            / (G0 * self.isp_vac_s.at_near(burn_time_s, &hints[1]))
     }
 
     /// Delivered thrust: T = T_vac * throttle - p_amb * A_exit, never negative (docs/physics.md §1).
     pub fn thrust(&self, burn_time_s: f64, throttle: f64, ambient_pressure_pa: f64) -> f64 {
-        (self.thrust_vac_n.at(burn_time_s) * throttle - ambient_pressure_pa * self.exit_area_m2)
-            .max(0.0)
+        self.delivered(
+            self.thrust_vac_n.at(burn_time_s) * throttle,
+            ambient_pressure_pa,
+        )
+    }
+
+    /// Delivered thrust from the throttled vacuum thrust T_vac * throttle (see [`Engine::thrust`]).
+    #[inline]
+    pub fn delivered(&self, throttled_vac_thrust_n: f64, ambient_pressure_pa: f64) -> f64 {
+        (throttled_vac_thrust_n - ambient_pressure_pa * self.exit_area_m2).max(0.0)
     }
 
     /// Propellant burned (kg) after `burn_time_s` at `throttle`.
@@ -188,23 +209,32 @@ pub enum AeroModel {
     Ballistic { beta_kg_m2: f64 },
 }
 
+/// Where the table searches of an [`Aero`]'s two coefficients last landed ([`Hint`]), (Mach,
+/// alpha) for each.
+#[derive(Debug, Default)]
+pub struct AeroHints {
+    drag: [Hint; 2],
+    lift: [Hint; 2],
+}
+
 impl Coefficient {
     /// Value at (Mach, alpha); `odd` mirrors symmetric tables as an odd function (lift, normal force).
-    fn at(&self, mach: f64, alpha: f64, odd: bool) -> f64 {
+    #[inline]
+    fn at(&self, mach: f64, alpha: f64, odd: bool, hints: &[Hint; 2]) -> f64 {
         match self {
             Coefficient::Constant(v) => *v,
             Coefficient::Slope(k) => k * alpha,
-            Coefficient::Mach(t) => t.linear(mach),
+            Coefficient::Mach(t) => t.linear_near(mach, &hints[0]),
             Coefficient::MachAlpha { table, symmetric } => {
                 if *symmetric {
-                    let v = table.bilinear(mach, alpha.abs());
+                    let v = table.bilinear_near(mach, alpha.abs(), hints);
                     if odd && alpha < 0.0 {
                         -v
                     } else {
                         v
                     }
                 } else {
-                    table.bilinear(mach, alpha)
+                    table.bilinear_near(mach, alpha, hints)
                 }
             }
         }
@@ -212,16 +242,27 @@ impl Coefficient {
 }
 
 impl Aero {
-    /// Drag and lift (N) at dynamic pressure q, Mach, alpha (rad) and mass (for ballistic coefficients).
-    pub fn forces(&self, q: f64, mach: f64, alpha: f64, mass_kg: f64) -> (f64, f64) {
+    /// Drag and lift (N) at dynamic pressure q, Mach, alpha (rad) and mass (for ballistic
+    /// coefficients); table searches start from `hints`'.
+    pub fn forces(
+        &self,
+        q: f64,
+        mach: f64,
+        alpha: f64,
+        mass_kg: f64,
+        hints: &AeroHints,
+    ) -> (f64, f64) {
         let qs = q * self.reference_area_m2;
         match &self.model {
             AeroModel::DragLift { cd, cl } => (
-                qs * cd.at(mach, alpha, false),
-                qs * cl.at(mach, alpha, true),
+                qs * cd.at(mach, alpha, false, &hints.drag),
+                qs * cl.at(mach, alpha, true, &hints.lift),
             ),
             AeroModel::AxialNormal { ca, cn } => {
-                let (ca, cn) = (ca.at(mach, alpha, false), cn.at(mach, alpha, true));
+                let (ca, cn) = (
+                    ca.at(mach, alpha, false, &hints.drag),
+                    cn.at(mach, alpha, true, &hints.lift),
+                );
                 let (s, c) = alpha.sin_cos();
                 // Body to wind axes: CD = CA cos a + CN sin a, CL = CN cos a - CA sin a.
                 (qs * (ca * c + cn * s), qs * (cn * c - ca * s))
@@ -290,12 +331,12 @@ mod tests {
             },
         };
         let a = 0.1_f64;
-        let (d, l) = aero.forces(1000.0, 1.5, a, 1.0);
+        let (d, l) = aero.forces(1000.0, 1.5, a, 1.0, &AeroHints::default());
         let (ca, cn) = (0.3, 2.0 * a);
         assert!((d - 2000.0 * (ca * a.cos() + cn * a.sin())).abs() < 1e-9);
         assert!((l - 2000.0 * (cn * a.cos() - ca * a.sin())).abs() < 1e-9);
         // Symmetric tables mirror: CN is odd, CA even in alpha.
-        let (d2, l2) = aero.forces(1000.0, 1.5, -a, 1.0);
+        let (d2, l2) = aero.forces(1000.0, 1.5, -a, 1.0, &AeroHints::default());
         assert!((d2 - d).abs() < 1e-9 && (l2 + l).abs() < 1e-9);
     }
 

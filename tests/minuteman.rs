@@ -255,7 +255,7 @@ fn cd_table_is_eq_45() {
     for i in 0..=180 {
         let alpha = (0.5 * i as f64).to_radians();
         let eq45 = (0.3 + 0.1 * alpha) * (alpha.cos() + a_s / a_f * alpha.sin());
-        let cd = aero.forces(1.0, 0.5, alpha, 1.0).0 / aero.reference_area_m2;
+        let cd = aero.forces(1.0, 0.5, alpha, 1.0, &Default::default()).0 / aero.reference_area_m2;
         let tol = if i <= 60 { 1e-3 } else { 5e-3 };
         assert!(
             (cd / eq45 - 1.0).abs() < tol,

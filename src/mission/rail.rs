@@ -22,10 +22,10 @@ impl Runner<'_> {
         // Rail state: [speed along the rail, distance along it, mass].
         let rhs = |t: f64, y: &[f64; 3]| -> [f64; 3] {
             let h = h0 + y[1] * s_el;
-            let air = env.atmosphere.at(h);
+            let air = seg.air(h);
             let q = 0.5 * air.density_kg_m3 * y[0] * y[0];
             let mach = y[0] / air.speed_of_sound_m_s.max(1e-9);
-            let drag = seg.aero.map_or(0.0, |a| a.forces(q, mach, 0.0, y[2]).0);
+            let drag = seg.aero_forces(q, mach, 0.0, y[2]).0;
             let (thrust, mdot) = seg.propulsion(t, air.pressure_pa);
             let accel = (thrust - drag) / y[2] - g * (s_el + rail.friction_coefficient * c_el);
             // Held on the rail until thrust overcomes gravity and friction.
