@@ -48,7 +48,13 @@ fn bench_fly(c: &mut Criterion) {
         .sample_size(10)
         .warm_up_time(Duration::from_secs(1))
         .measurement_time(Duration::from_secs(5));
-    for name in ["minotaur_v_mto.toml", "v2.toml", "bench:delta3_like.toml"] {
+    for name in [
+        "minotaur_v_mto.toml",
+        "delta_iii.toml",
+        "delta_iii_dp.toml",
+        "v2.toml",
+        "bench:delta3_like.toml",
+    ] {
         let p = load(name);
         report_steps(name, &p);
         group.bench_function(name, |b| {

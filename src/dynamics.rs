@@ -3,6 +3,7 @@
 //! [`State`]: radial and horizontal inertial velocity, radius, downrange angle, mass.
 
 use std::cell::RefCell;
+use std::sync::OnceLock;
 
 use crate::atmosphere::{AirState, Atmosphere};
 use crate::earth::{Earth, G0};
@@ -301,13 +302,24 @@ impl Forces {
 }
 
 /// All derived quantities of a flight point (outputs, events, constraints).
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct Point {
     pub t: f64,
     pub x: State,
     pub f: Forces,
-    pub orbit: orbit::Elements,
-    pub axial_accel_g: f64,
+    mu_m3_s2: f64,
+    /// Computed at the first [`Point::orbit`]: most points of a flight flown for the optimizer
+    /// are only looked at for their forces.
+    orbit: OnceLock<orbit::Elements>,
+}
+
+impl Point {
+    /// The osculating orbit ([`orbit::elements`]).
+    pub fn orbit(&self) -> &orbit::Elements {
+        self.orbit.get_or_init(|| {
+            orbit::elements(self.mu_m3_s2, self.x.r_m, self.x.vr_m_s, self.x.vv_m_s)
+        })
+    }
 }
 
 /// Same bits in every component.
@@ -493,14 +505,12 @@ impl<'a> Segment<'a> {
 
     /// Every derived quantity at (t, x).
     pub fn point(&self, t: f64, x: &State) -> Point {
-        let f = self.forces(t, x);
-        let orbit = orbit::elements(self.env.earth.mu_m3_s2, x.r_m, x.vr_m_s, x.vv_m_s);
         Point {
             t,
             x: *x,
-            f,
-            orbit,
-            axial_accel_g: f.axial_accel_g(x.mass_kg),
+            f: self.forces(t, x),
+            mu_m3_s2: self.env.earth.mu_m3_s2,
+            orbit: OnceLock::new(),
         }
     }
 }

@@ -185,7 +185,7 @@ impl Hint {
 /// Tries `hint`'s interval and the one after it before a binary search, and keeps the result.
 ///
 /// A NaN query lands in the first segment with `t = NaN`, so NaN propagates.
-#[inline]
+#[inline(always)]
 pub(crate) fn bracket(xs: &[f64], x: f64, hint: &Hint) -> Bracket {
     let last = xs.len().saturating_sub(1);
     if last == 0 || x <= xs[0] {
@@ -210,11 +210,18 @@ pub(crate) fn bracket(xs: &[f64], x: f64, hint: &Hint) -> Bracket {
     } else if inside(h + 1) {
         h + 1
     } else {
-        xs.partition_point(|&b| b <= x).clamp(1, last) - 1
+        search(xs, x, last)
     };
     hint.set(lo);
     let t = (x - xs[lo]) / (xs[lo + 1] - xs[lo]);
     Bracket { lo, hi: lo + 1, t }
+}
+
+/// The binary search of [`bracket`], out of line.
+#[cold]
+#[inline(never)]
+fn search(xs: &[f64], x: f64, last: usize) -> usize {
+    xs.partition_point(|&b| b <= x).clamp(1, last) - 1
 }
 
 /// Linear blend of `a` and `b` at fraction `t`.

@@ -60,7 +60,7 @@ impl Quantity {
         if let Some(v) = self.local_value(p.t, &p.x, &p.f) {
             return v;
         }
-        let o = &p.orbit;
+        let o = p.orbit();
         match self {
             Quantity::SemiMajorAxis => o.a_m,
             Quantity::Eccentricity => o.e,

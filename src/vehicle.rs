@@ -219,7 +219,7 @@ pub struct AeroHints {
 
 impl Coefficient {
     /// Value at (Mach, alpha); `odd` mirrors symmetric tables as an odd function (lift, normal force).
-    #[inline]
+    #[inline(always)]
     fn at(&self, mach: f64, alpha: f64, odd: bool, hints: &[Hint; 2]) -> f64 {
         match self {
             Coefficient::Constant(v) => *v,

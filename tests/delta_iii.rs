@@ -72,16 +72,16 @@ fn optimum_reaches_the_gto_with_the_planar_maximum_mass() {
         .settings
         .feasibility_tolerance
         .expect("set in the file");
-    let end = opt.flight.records.last().unwrap().point;
+    let end = opt.flight.records.last().unwrap().point.clone();
     assert!(
-        (end.orbit.a_m - A_TARGET_M).abs() / A_TARGET_M <= tol,
+        (end.orbit().a_m - A_TARGET_M).abs() / A_TARGET_M <= tol,
         "a = {} m",
-        end.orbit.a_m
+        end.orbit().a_m
     );
     assert!(
-        (end.orbit.e - E_TARGET).abs() / 0.01 <= tol,
+        (end.orbit().e - E_TARGET).abs() / 0.01 <= tol,
         "e = {}",
-        end.orbit.e
+        end.orbit().e
     );
 
     // Each burn still lasts its published time, and stage 2 is cut off before its burnout.

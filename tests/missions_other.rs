@@ -191,6 +191,7 @@ fn flat_vacuum_flight_matches_projectile() {
             .find(|rec| rec.point.t == t)
             .unwrap()
             .point
+            .clone()
     };
     let bo = at("burnout cajun");
     assert!((bo.t - t_b).abs() < 1e-6);
@@ -208,7 +209,7 @@ fn flat_vacuum_flight_matches_projectile() {
     );
     assert!(relative(top.f.altitude_m - site, apogee) < 1e-6);
     assert!((top.t - (t_b + vz_b / g)).abs() < 1e-5);
-    let end = flight.last().unwrap().point;
+    let end = flight.last().unwrap().point.clone();
     assert!((end.f.altitude_m - site).abs() < 1e-6);
     assert!((end.t - (t_b + t_fall)).abs() < 1e-5);
     assert!(
@@ -271,7 +272,7 @@ fn shipped_sounding_rocket_flies_rail_apogee_impact() {
         flight.downrange_m.last().unwrap()
     );
     assert!(top > 1210.0 && top < top_vacuum);
-    let end = flight.last().unwrap().point;
+    let end = flight.last().unwrap().point.clone();
     assert!((end.f.altitude_m - 1210.0).abs() < 1e-6);
     assert!(end.x.nu_rad > 0.0, "the rocket must land downrange");
 }
@@ -363,14 +364,14 @@ fn minotaur_v_flies_its_sequence_with_exact_mass_bookkeeping() {
     assert!((drop("stage3_separation") - stage(2)).abs() < tol);
     assert!((drop("stage4_separation") - stage(3)).abs() < tol);
     // Final mass: payload plus the stage-5 inert mass, exactly.
-    let end = flight.last().unwrap().point;
+    let end = flight.last().unwrap().point.clone();
     assert!((end.x.mass_kg - (cfg.payload_mass_kg + v.stages[4].dry_mass_kg)).abs() < tol);
     // The right class of orbit: a bound orbit whose apogee is thousands of km up and whose
     // perigee stage 5 has lifted far above the atmosphere (target 13,000 x 19,000 km).
     let re = 6_378_137.0;
     let (apo, peri) = (
-        end.orbit.apoapsis_radius_m - re,
-        end.orbit.periapsis_radius_m - re,
+        end.orbit().apoapsis_radius_m - re,
+        end.orbit().periapsis_radius_m - re,
     );
     eprintln!(
         "Minotaur V final orbit {:.0} x {:.0} km",
@@ -378,7 +379,7 @@ fn minotaur_v_flies_its_sequence_with_exact_mass_bookkeeping() {
         apo / 1e3
     );
     assert!(
-        end.orbit.e < 1.0 && apo > 5.0e6 && peri > 1.0e6,
+        end.orbit().e < 1.0 && apo > 5.0e6 && peri > 1.0e6,
         "{peri} x {apo} m"
     );
 }

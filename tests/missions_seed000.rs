@@ -36,6 +36,7 @@ fn phase_start(m: &Mission, f: &Flight, name: &str) -> Point {
         .find(|r| r.phase == i)
         .unwrap_or_else(|| panic!("phase '{name}' never started"))
         .point
+        .clone()
 }
 
 fn event_time(f: &Flight, name: &str) -> f64 {
@@ -111,7 +112,7 @@ fn v2_flight_matches_seed() {
 
     // Lift-off thrust is the sea-level thrust of the seed's model, 264,745.3 N (line 902),
     // within the 0.51 N that the 5-digit A_exit allows (see above).
-    let liftoff = f.records[0].point;
+    let liftoff = f.records[0].point.clone();
     assert!(
         (liftoff.f.thrust_n - 264_745.3).abs() < 0.6,
         "lift-off thrust {}",
@@ -164,7 +165,7 @@ fn v2_flight_matches_seed() {
     // 45 deg each degree of gamma moves (V sin gamma)^2 / 2g by about 3.5 %, and the earth's
     // rotation (275 m/s east at 54 N, direction unknown in the seed) moves the inertial orbit
     // too. The range still rejects a vertical shot (V2: 206 km, line 938) and a flat one.
-    let h_apo = bo.orbit.apoapsis_radius_m - m.env.earth.surface_radius(bo.f.geometry.lat);
+    let h_apo = bo.orbit().apoapsis_radius_m - m.env.earth.surface_radius(bo.f.geometry.lat);
     assert!(
         (0.6 * 93.45e3..1.4 * 93.45e3).contains(&h_apo),
         "burnout-orbit apogee altitude {} km",
@@ -173,7 +174,7 @@ fn v2_flight_matches_seed() {
 
     // The flight goes on over apogee and ends at impact: the terminating phase at altitude 0.
     assert!(event_time(&f, "descent") > t_bo);
-    let last = f.last().unwrap().point;
+    let last = f.last().unwrap().point.clone();
     assert_eq!(f.last().unwrap().phase, phase_index(&m, "impact"));
     assert!(
         last.f.altitude_m.abs() < 1e-3,
@@ -197,9 +198,9 @@ fn gto_electric_matches_seed() {
     let m = load("gto_electric.toml");
     let mu = m.env.earth.mu_m3_s2;
     let f = fly_completed(&m);
-    let end = f.last().unwrap().point;
+    let end = f.last().unwrap().point.clone();
     assert_eq!(f.last().unwrap().phase, phase_index(&m, "cutoff"));
-    let (t, a, e, mass) = (end.t, end.orbit.a_m, end.orbit.e, end.x.mass_kg);
+    let (t, a, e, mass) = (end.t, end.orbit().a_m, end.orbit().e, end.x.mass_kg);
     eprintln!(
         "gto: t {t:.1} s, a {:.3} km, e {e:.6}, m {mass:.3} kg",
         a / 1e3
@@ -210,9 +211,9 @@ fn gto_electric_matches_seed() {
     // is generous.
     let r_apo = 42_164.2e3;
     assert!(
-        (end.orbit.apoapsis_radius_m - r_apo).abs() < 1.0,
+        (end.orbit().apoapsis_radius_m - r_apo).abs() < 1.0,
         "apogee radius {}",
-        end.orbit.apoapsis_radius_m
+        end.orbit().apoapsis_radius_m
     );
     assert!((a * (1.0 + e) - r_apo).abs() < 1.0);
 

@@ -102,7 +102,7 @@ fn check(case: &str) {
                     want.t, flight.status, flight.reason
                 )
             });
-        let p = &rec.point;
+        let p = &rec.point.clone();
         let altitude_ft = p.f.altitude_m / FT;
         let down = -p.x.vr_m_s / FT;
         let east = (p.x.vv_m_s - omega * p.x.r_m * cos_i) / FT;

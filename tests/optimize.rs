@@ -216,12 +216,12 @@ fn two_burn_transfer_circularizes_at_13200_km_near_the_hohmann_propellant() {
         "{}",
         opt.result.message
     );
-    let end = opt.flight.last().unwrap().point;
-    assert!(end.orbit.e < 1e-4, "e = {}", end.orbit.e);
+    let end = opt.flight.last().unwrap().point.clone();
+    assert!(end.orbit().e < 1e-4, "e = {}", end.orbit().e);
     assert!(
-        (end.orbit.a_m - 13.2e6).abs() < 1e3,
+        (end.orbit().a_m - 13.2e6).abs() < 1e3,
         "a = {} m",
-        end.orbit.a_m
+        end.orbit().a_m
     );
     // Impulsive Hohmann 8530 -> 13200 km (mu 3.986e14 as the file) and the rocket equation at
     // Isp 270 s back from the file's final 1000 kg: the least any two-burn transfer can burn.
@@ -273,10 +273,10 @@ fn minotaur_payload_optimum_meets_every_constraint_and_reflies_from_its_written_
     );
     // The target orbit itself, 13,000 x 19,000 km altitude (seed 000 line 2151): within the
     // 1e-6 scaled tolerance times the 100 km scale, i.e. 0.1 m.
-    let end = opt.flight.last().unwrap().point;
+    let end = opt.flight.last().unwrap().point.clone();
     let surface = opt.mission.env.earth.reference_radius();
-    assert!((end.orbit.apoapsis_radius_m - surface - 19.0e6).abs() < 0.1);
-    assert!((end.orbit.periapsis_radius_m - surface - 13.0e6).abs() < 0.1);
+    assert!((end.orbit().apoapsis_radius_m - surface - 19.0e6).abs() < 0.1);
+    assert!((end.orbit().periapsis_radius_m - surface - 13.0e6).abs() < 0.1);
     // At least one of the dynamic-pressure and angle-of-attack limits binds at the optimum.
     let (_, names) = opt.shooting.constraint_names(
         &opt.mission
@@ -299,13 +299,13 @@ fn minotaur_payload_optimum_meets_every_constraint_and_reflies_from_its_written_
     assert_eq!(again.mission.vehicle.payload_mass_kg, opt.design[0]);
     let flight = ascent::mission::fly(&again.mission);
     assert_eq!(flight.status, ascent::mission::Status::Completed);
-    let e2 = flight.last().unwrap().point;
+    let e2 = flight.last().unwrap().point.clone();
     assert_eq!(
         e2.x.mass_kg.to_bits(),
         end.x.mass_kg.to_bits(),
         "final mass differs"
     );
-    assert!((e2.orbit.apoapsis_radius_m - end.orbit.apoapsis_radius_m).abs() < 1e-6);
+    assert!((e2.orbit().apoapsis_radius_m - end.orbit().apoapsis_radius_m).abs() < 1e-6);
     // The limits hold at every integrator step of the optimum flown: q <= 82 kPa, and the alpha
     // limit as the file states it (|alpha| <= 8 deg where q > 6 kPa; between 4 and 6 kPa the
     // gate ramps in, w (|alpha| - 8) - (1 - w) <= 0 with w = 3s^2 - 2s^3, s = (q/5 kPa - 0.8)/0.4).

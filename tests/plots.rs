@@ -475,7 +475,7 @@ fn coincident_phase_starts_are_all_labelled() {
             r.phase += 1;
         }
     }
-    let mut rec = flight.records[k];
+    let mut rec = flight.records[k].clone();
     rec.phase = 3;
     flight.records.insert(k, rec);
     flight.downrange_m.insert(k, flight.downrange_m[k]);
@@ -597,12 +597,12 @@ fn degenerate_flights_do_not_panic() {
 #[test]
 fn long_flights_are_thinned() {
     let (m, flight) = v2();
-    let base = flight.records[flight.records.len() / 2];
+    let base = flight.records[flight.records.len() / 2].clone();
     let n = 3 * MAX_POINTS + 17;
     let mut long = flight.clone();
     long.records = (0..n)
         .map(|i| {
-            let mut r = base;
+            let mut r = base.clone();
             r.point.t = i as f64;
             r
         })

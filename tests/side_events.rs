@@ -61,8 +61,8 @@ fn a_side_event_flies_exactly_as_the_same_crossing_posed_as_a_phase() {
         as_side.reason
     );
     let (a, b) = (
-        as_phase.last().unwrap().point,
-        as_side.last().unwrap().point,
+        &as_phase.last().unwrap().point,
+        &as_side.last().unwrap().point,
     );
     assert_eq!(a.t, 60.0);
     for k in 0..5 {

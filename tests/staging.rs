@@ -88,6 +88,7 @@ fn boosters_drop_at_their_burnout_and_the_core_burns_on() {
             .find(|r| p.mission.phases[r.phase].name == name)
             .unwrap()
             .point
+            .clone()
     };
     let m1 = m0 - (mdot_b + mdot_c) * t_b;
     let first_sep_row = flight
@@ -95,7 +96,7 @@ fn boosters_drop_at_their_burnout_and_the_core_burns_on() {
         .iter()
         .find(|r| p.mission.phases[r.phase].name == "booster_separation")
         .unwrap()
-        .point;
+        .point.clone();
     assert!(
         (first_sep_row.x.mass_kg - (m1 - 2000.0)).abs() < 1e-6,
         "mass after separation"

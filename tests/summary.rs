@@ -53,7 +53,7 @@ fn delta_v_of_each_burn_is_the_rocket_equation_in_vacuum() {
         burns[1].1
     );
     assert!((s.delta_v.total_m_s - burns[0].1 - burns[1].1).abs() < 1e-9);
-    let last = flight.last().unwrap().point;
+    let last = flight.last().unwrap().point.clone();
     assert_eq!(s.final_state.radius_m, last.x.r_m);
     assert_eq!(
         (s.final_state.vr_m_s, s.final_state.vv_m_s),

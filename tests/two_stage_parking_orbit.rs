@@ -41,8 +41,8 @@ fn the_parking_orbit_ascent_converges_with_its_perigee_held_and_ends_circular_at
         .iter()
         .find(|rec| rec.phase == coast)
         .unwrap()
-        .point;
-    let perigee = at_cutoff.orbit.periapsis_radius_m - R_EARTH_M;
+        .point.clone();
+    let perigee = at_cutoff.orbit().periapsis_radius_m - R_EARTH_M;
     assert!(perigee >= 200.0e3 - 1e-7 * 1e4, "perigee {perigee} m");
     assert!(
         perigee <= 200.0e3 + 1.0,
@@ -51,14 +51,18 @@ fn the_parking_orbit_ascent_converges_with_its_perigee_held_and_ends_circular_at
 
     // The final orbit: radius 7,078,137 m (scale 1 km), e <= 1e-4, so both apsides within
     // a e = 708 m of 700 km, and the speed within e v of the circular sqrt(mu / r).
-    let end = flight.last().unwrap().point;
+    let end = flight.last().unwrap().point.clone();
     let r_target = R_EARTH_M + 700.0e3;
     assert!(
         (end.x.r_m - r_target).abs() <= 1e-7 * 1e3,
         "r = {} m",
         end.x.r_m
     );
-    assert!(end.orbit.e <= 1e-4 * (1.0 + 1e-7), "e = {}", end.orbit.e);
+    assert!(
+        end.orbit().e <= 1e-4 * (1.0 + 1e-7),
+        "e = {}",
+        end.orbit().e
+    );
     let v = (end.x.vr_m_s.powi(2) + end.x.vv_m_s.powi(2)).sqrt();
     let v_circ = (MU / r_target).sqrt();
     assert!(

@@ -157,6 +157,7 @@ pub fn phase_start(m: &Mission, f: &Flight, name: &str) -> Point {
         .find(|r| r.phase == i)
         .unwrap_or_else(|| panic!("phase '{name}' never started"))
         .point
+        .clone()
 }
 
 /// The burns are the named phases, each ending where the next phase starts, at the given Isp.
@@ -179,7 +180,7 @@ pub fn part(opt: &Optimum, burns: &[(&str, f64)]) -> Part {
         })
         .collect();
     let first_end = phase_start(m, f, &m.phases[phase_index(m, &burns[0].phase) + 1].name);
-    let last = f.last().expect("a flight").point;
+    let last = f.last().expect("a flight").point.clone();
     Part {
         name: m.name.clone(),
         status: opt.result.status.name().to_string(),
@@ -190,11 +191,11 @@ pub fn part(opt: &Optimum, burns: &[(&str, f64)]) -> Part {
         final_mass_kg: last.x.mass_kg,
         propellant_kg: f.propellant_used_kg,
         burns,
-        a_m: last.orbit.a_m,
-        e: last.orbit.e,
+        a_m: last.orbit().a_m,
+        e: last.orbit().e,
         r_m: last.x.r_m,
-        transfer_a_m: first_end.orbit.a_m,
-        transfer_e: first_end.orbit.e,
+        transfer_a_m: first_end.orbit().a_m,
+        transfer_e: first_end.orbit().e,
     }
 }
 
@@ -316,9 +317,9 @@ pub fn kick_run(case: KickCase, thrust_n: f64) -> KickRun {
     let (om, of) = (&opt.mission, &opt.flight);
     let coast = phase_start(om, of, "coast");
     let kick_start = phase_start(om, of, "kick");
-    let end = of.last().unwrap().point;
+    let end = of.last().unwrap().point.clone();
     // The impulsive kick at the 13,200 km apogee of the orbit the first burn left.
-    let dv_imp = circular_speed(R_MEO_M) - orbit_speed(R_MEO_M, coast.orbit.a_m);
+    let dv_imp = circular_speed(R_MEO_M) - orbit_speed(R_MEO_M, coast.orbit().a_m);
     let impulsive_kg = propellant_for(end.x.mass_kg, dv_imp, ISP_CHEMICAL_S);
     let burn_s = end.t - kick_start.t;
     let arc_rad = circular_speed(R_MEO_M) / R_MEO_M * burn_s;
@@ -335,7 +336,7 @@ pub fn kick_run(case: KickCase, thrust_n: f64) -> KickRun {
         impulsive_kg,
         loss_kg: propellant_kg - impulsive_kg,
         predicted_loss_kg,
-        final_e: end.orbit.e,
+        final_e: end.orbit().e,
         final_r_m: end.x.r_m,
         total_propellant_kg: of.propellant_used_kg,
     }
@@ -471,7 +472,7 @@ pub fn reference(s: &Spiral) -> Reference {
     };
     let f2 = fly_with(&s.to_burnout, tighter);
     let cut2 = fly_with(&s.to_cutoff, tighter);
-    let burnout = f.last().unwrap().point;
+    let burnout = f.last().unwrap().point.clone();
     let omega = |p: &Point| p.x.vv_m_s / p.x.r_m;
     let omega4_integral = f
         .records
@@ -482,12 +483,12 @@ pub fn reference(s: &Spiral) -> Reference {
         })
         .sum();
     Reference {
-        burnout,
+        burnout: burnout.clone(),
         cutoff_propellant_kg: cut.propellant_used_kg,
         e_max: f
             .records
             .iter()
-            .map(|r| r.point.orbit.e)
+            .map(|r| r.point.orbit().e)
             .fold(0.0, f64::max),
         omega4_integral,
         omega0_rad_s: omega(&f.records[0].point),
@@ -521,7 +522,7 @@ pub fn step_run(s: &Spiral, r: &Reference, scheme: Scheme, step_s: f64) -> StepR
     let f = fly_with(&s.to_burnout, scheme.method(step_s));
     let cut = fly_with(&s.to_cutoff, scheme.method(step_s));
     let ok = f.status == Status::Completed;
-    let last = f.last().unwrap().point;
+    let last = f.last().unwrap().point.clone();
     let steps = (r.burnout.t / step_s).ceil() as usize;
     StepRun {
         scheme,
@@ -536,7 +537,7 @@ pub fn step_run(s: &Spiral, r: &Reference, scheme: Scheme, step_s: f64) -> StepR
         e_max: f
             .records
             .iter()
-            .map(|r| r.point.orbit.e)
+            .map(|r| r.point.orbit().e)
             .fold(0.0, f64::max),
         cutoff_propellant_error_kg: if cut.status == Status::Completed {
             cut.propellant_used_kg - r.cutoff_propellant_kg
@@ -562,7 +563,7 @@ pub fn blows_up(s: &Spiral, r: &Reference, scheme: Scheme, step_s: f64) -> bool 
     let e_max = f
         .records
         .iter()
-        .map(|r| r.point.orbit.e)
+        .map(|r| r.point.orbit().e)
         .fold(0.0, f64::max);
     f.status != Status::Completed || e_max > BLOW_UP_ECCENTRICITY_FACTOR * r.e_max
 }

@@ -151,7 +151,7 @@ pub struct EventRecord {
 }
 
 /// One output row.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct Record {
     pub phase: usize,
     pub point: Point,
@@ -291,8 +291,16 @@ pub fn fly_near(m: &Mission, near: &Recorded, phase: usize) -> Flight {
     };
     let nominal = &near.flight;
     run.s = from.state.clone();
-    run.flight.records = nominal.records[..from.records].to_vec();
-    run.flight.downrange_m = nominal.downrange_m[..from.records].to_vec();
+    // Room for about as many records as the nominal's: no copies as the vectors grow.
+    let room = nominal.records.len() + nominal.records.len() / 8;
+    run.flight.records = Vec::with_capacity(room);
+    run.flight
+        .records
+        .extend_from_slice(&nominal.records[..from.records]);
+    run.flight.downrange_m = Vec::with_capacity(room);
+    run.flight
+        .downrange_m
+        .extend_from_slice(&nominal.downrange_m[..from.records]);
     run.flight.events = nominal.events[..from.events].to_vec();
     run.flight.peaks = from.peaks;
     run.flight.phase_start_delta_v_m_s = nominal.phase_start_delta_v_m_s[..from.phase].to_vec();

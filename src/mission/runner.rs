@@ -681,7 +681,8 @@ impl<'m> Runner<'m> {
         // (After a hold on the pad, the segment's engines are timed from the lift-off.)
         let seg = self.segment();
         let surface = m.env.earth.reference_radius();
-        let impact = |t: f64, x: &State| seg.forces(t, x).altitude_m - m.impact_altitude_m;
+        let impact =
+            |t: f64, x: &State| seg.with_forces(t, x, |f| f.altitude_m) - m.impact_altitude_m;
         let mu = m.env.earth.mu_m3_s2;
         // Orbit elements are computed only for the quantities that need them. A quantity that
         // wraps (time to apogee, true anomaly) is measured from the trigger value within half a
@@ -690,12 +691,12 @@ impl<'m> Runner<'m> {
         let seg_ref = &seg;
         let crossing_g = |c: &Crossing| {
             let (q, v) = (c.quantity, c.value);
-            move |t: f64, x: &State| match q.local_value(t, x, &seg_ref.forces(t, x)) {
+            move |t: f64, x: &State| match seg_ref.with_forces(t, x, |f| q.local_value(t, x, f)) {
                 Some(value) => value - v,
                 None => {
                     let p = seg_ref.point(t, x);
                     let d = q.value(&p, surface) - v;
-                    match q.wrap_range(&p.orbit, mu) {
+                    match q.wrap_range(p.orbit(), mu) {
                         Some(range) => crate::quantity::wrap_half(d, range),
                         None => d,
                     }
@@ -760,7 +761,7 @@ impl<'m> Runner<'m> {
                     None if rows.len() < max_rows => rows.push(seg.point(step.t1, &step.x1)),
                     None => {}
                     Some(dt) => {
-                        peaks.add(step.t1, &step.x1, &seg.forces(step.t1, &step.x1));
+                        seg.with_forces(step.t1, &step.x1, |f| peaks.add(step.t1, &step.x1, f));
                         while next_sample < step.t1 && rows.len() < max_rows {
                             rows.push(seg.point(next_sample, &step.state_at(next_sample)));
                             next_sample += dt;
