@@ -96,7 +96,8 @@ fn boosters_drop_at_their_burnout_and_the_core_burns_on() {
         .iter()
         .find(|r| p.mission.phases[r.phase].name == "booster_separation")
         .unwrap()
-        .point.clone();
+        .point
+        .clone();
     assert!(
         (first_sep_row.x.mass_kg - (m1 - 2000.0)).abs() < 1e-6,
         "mass after separation"

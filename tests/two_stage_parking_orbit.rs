@@ -41,7 +41,8 @@ fn the_parking_orbit_ascent_converges_with_its_perigee_held_and_ends_circular_at
         .iter()
         .find(|rec| rec.phase == coast)
         .unwrap()
-        .point.clone();
+        .point
+        .clone();
     let perigee = at_cutoff.orbit().periapsis_radius_m - R_EARTH_M;
     assert!(perigee >= 200.0e3 - 1e-7 * 1e4, "perigee {perigee} m");
     assert!(
