@@ -165,7 +165,7 @@ pub struct EventRecord {
 }
 
 /// One output row.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct Record {
     pub phase: usize,
     pub point: Point,
