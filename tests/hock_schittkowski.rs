@@ -445,6 +445,134 @@ fn finite_difference_failure_names_the_variable() {
     }
 }
 
+/// min 0.75 (x0^2 + x1^2) s.t. x0 + x1 = 2: x* = (1, 1), f* = 1.5, multiplier -1.5. Every
+/// point evaluates, but the perturbed evaluations of a base where `fragile` holds fail (a
+/// nominal flight that completes while its perturbations, replayed on its steps, do not).
+struct Fragile {
+    fragile: fn(&[f64]) -> bool,
+}
+
+impl Nlp for Fragile {
+    fn num_vars(&self) -> usize {
+        2
+    }
+    fn num_eq(&self) -> usize {
+        1
+    }
+    fn num_ineq(&self) -> usize {
+        0
+    }
+    fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
+        (vec![-INF; 2], vec![INF; 2])
+    }
+    fn evaluate(&self, x: &[f64]) -> Result<Evaluation, EvalError> {
+        ev(
+            0.75 * (x[0] * x[0] + x[1] * x[1]),
+            vec![x[0] + x[1] - 2.0],
+            vec![],
+        )
+    }
+    fn evaluate_perturbed(&self, x: &[f64], base: &[f64]) -> Result<Evaluation, EvalError> {
+        if (self.fragile)(base) {
+            return Err(EvalError::Failed(format!(
+                "propagation failed: ground impact near x = {base:?}"
+            )));
+        }
+        self.evaluate(x)
+    }
+}
+
+const FRAGILE_START: [f64; 2] = [-2.0, 4.0];
+
+/// From (-2, 4), on the constraint, the first QP step (B = I, half the curvature) overshoots to
+/// (2.5, -0.5): sufficient decrease, but no derivatives beyond x0 = 2. The step is rejected
+/// and halved, and the run converges to the optimum.
+fn beyond_two() -> Fragile {
+    Fragile {
+        fragile: |x| x[0] > 2.0,
+    }
+}
+
+#[test]
+fn accepted_point_without_derivatives_is_rejected_and_the_step_shrunk() {
+    for (name, settings) in [("forward", SqpSettings::default()), ("central", central())] {
+        let r = solve(&beyond_two(), &FRAGILE_START, &settings, None).unwrap();
+        print(name, &r);
+        assert_optimum(&r, 1.5, &[1.0, 1.0], 1e-6, 1e-6);
+        assert!(
+            r.kkt_optimality <= 1e-6,
+            "{name}: KKT {:e}",
+            r.kkt_optimality
+        );
+        assert!(r.complementarity <= 1e-6, "{name}");
+        assert!(
+            (r.multipliers.eq[0] + 1.5).abs() <= 1e-5,
+            "{name}: {:?}",
+            r.multipliers
+        );
+        assert_eq!(r.history[0].step, 0.5, "{name}");
+        assert!(r.x[0] <= 2.0);
+    }
+}
+
+#[test]
+fn rejection_path_is_bit_identical_across_thread_counts() {
+    for settings in [SqpSettings::default(), central()] {
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| solve(&beyond_two(), &FRAGILE_START, &settings, None).unwrap())
+        };
+        let one = run(1);
+        assert_eq!(one.status, SqpStatus::Converged);
+        for threads in [2, 3] {
+            assert_eq!(bits(&one), bits(&run(threads)), "{threads} threads");
+        }
+    }
+}
+
+/// No point but the start has derivatives: after ten rejections (the step down to 2^-9), or
+/// once the step falls below min_step, the run ends `derivatives_failed` at the start.
+#[test]
+fn derivatives_failing_at_every_accepted_point_end_the_run() {
+    let p = Fragile {
+        fragile: |x| x != FRAGILE_START,
+    };
+    let short = SqpSettings {
+        min_step: 0.1,
+        ..SqpSettings::default()
+    };
+    for (settings, rejections, other) in [
+        (SqpSettings::default(), 10, false),
+        (central(), 10, false),
+        (short, 4, true),
+    ] {
+        let r = solve(&p, &FRAGILE_START, &settings, None).unwrap();
+        print("derivatives failing", &r);
+        assert_eq!(r.status.name(), "derivatives_failed");
+        let SqpStatus::DerivativesFailed { reason } = &r.status else {
+            panic!("expected DerivativesFailed, got {:?}", r.status);
+        };
+        assert!(
+            reason.contains(&format!(
+                "finite differences failed at each of the {rejections} point(s)"
+            )),
+            "{reason}"
+        );
+        assert!(reason.contains("ground impact"), "{reason}");
+        assert_eq!(reason.contains("no other step down to"), other, "{reason}");
+        assert!(
+            r.message.starts_with("derivatives failed: "),
+            "{}",
+            r.message
+        );
+        assert_eq!(r.x, FRAGILE_START);
+        assert_eq!(r.iterations, 1);
+    }
+}
+
 #[test]
 fn bad_input_is_an_error() {
     let p = hs071();

@@ -5,7 +5,10 @@
 //! 1983, chapter 5). One set of perturbed evaluations gives the
 //! objective gradient and both Jacobians. Perturbed points never leave the bounds:
 //! a step that would is taken to the other side (backward difference, or the
-//! one-sided second-order formula for central differences).
+//! one-sided second-order formula for central differences). A perturbed evaluation
+//! that fails is answered likewise: a failed forward difference is tried backward, and
+//! a central difference with one failed side becomes the second-order formula on the
+//! other (first order if its second point fails or leaves the bounds too).
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
@@ -222,6 +225,74 @@ fn stencil(kind: FdKind, x_i: f64, h: f64, lo: f64, hi: f64) -> Stencil {
     }
 }
 
+/// How a variable some of whose difference points failed (a flight that no longer reaches its
+/// end, say) still gets a derivative.
+struct Rescue {
+    /// The surviving point nearest `x`: (offset, evaluation).
+    survivor: Option<(f64, Evaluation)>,
+    /// The offset of one more point to evaluate.
+    retry: Option<f64>,
+    /// The first failure (offset, error), reported when nothing serves.
+    failure: (f64, EvalError),
+}
+
+/// The rescue of a variable at `x_i` within `[lo, hi]` from its stencil's `outcome` (offset
+/// and result, at least one failed); `down` is the backward step. A survivor gives a one-sided
+/// difference, of second order if the failure was the other side of a central difference (one
+/// more point, as at a bound); a failed one-sided difference is tried on the other side.
+fn rescue(
+    outcome: Vec<(f64, Result<Evaluation, EvalError>)>,
+    x_i: f64,
+    down: f64,
+    lo: f64,
+    hi: f64,
+) -> Rescue {
+    let inside = |t: f64| {
+        let p = x_i + t;
+        p >= lo && p <= hi
+    };
+    let offsets: Vec<f64> = outcome.iter().map(|(t, _)| *t).collect();
+    let mut failure = None;
+    let mut survivor: Option<(f64, Evaluation)> = None;
+    for (t, result) in outcome {
+        match result {
+            Ok(e) if survivor.as_ref().is_none_or(|s| t.abs() < s.0.abs()) => {
+                survivor = Some((t, e))
+            }
+            Ok(_) => {}
+            Err(e) => {
+                failure.get_or_insert((t, e));
+            }
+        }
+    }
+    let retry = match &survivor {
+        Some((t, _)) => (offsets.contains(&-t) && inside(2.0 * t)).then_some(2.0 * t),
+        None => (offsets.len() == 1 && offsets[0] != down && inside(down)).then_some(down),
+    };
+    Rescue {
+        survivor,
+        retry,
+        failure: failure.expect("a rescue follows a failure"),
+    }
+}
+
+impl Rescue {
+    /// The formula and its points, given the retry's offset and result.
+    fn resolve(
+        self,
+        retry: Option<(f64, Result<Evaluation, EvalError>)>,
+    ) -> Result<(Stencil, Vec<Evaluation>), (f64, EvalError)> {
+        match (self.survivor, retry) {
+            (Some((t, e)), Some((_, Ok(far)))) => {
+                Ok((Stencil::one_sided_second_order(t), vec![e, far]))
+            }
+            (Some((t, e)), _) => Ok((Stencil::one_sided(t), vec![e])),
+            (None, Some((t, Ok(e)))) => Ok((Stencil::one_sided(t), vec![e])),
+            (None, _) => Err(self.failure),
+        }
+    }
+}
+
 /// A finite-difference neighbour evaluated ahead of its derivatives: `x` with `x[index]` set
 /// to `value`.
 #[derive(Clone, Debug, PartialEq)]
@@ -344,8 +415,9 @@ pub fn neighbours_ahead<P: Nlp + ?Sized>(
 /// Gradient and Jacobians at `x` (inside `[lower, upper]`), `base` being the
 /// evaluation at `x`. All perturbed evaluations run in parallel, the costliest
 /// ([`Nlp::neighbour_cost`]) first, and are combined in index order, so the result
-/// does not depend on the number of threads. `evaluations` is increased by the
-/// number of perturbed evaluations run.
+/// does not depend on the number of threads; so are the points a failure asks for
+/// (see the module's account). `evaluations` is increased by the number of perturbed
+/// evaluations run.
 pub fn derivatives<P: Nlp + ?Sized>(
     problem: &P,
     x: &[f64],
@@ -420,38 +492,49 @@ pub fn derivatives_with<P: Nlp + ?Sized>(
     });
     *evaluations += tasks.len() as u64;
 
-    // Per variable; a variable whose perturbation failed (a flight that no longer reaches
-    // its end, say) is tried once more with a backward difference, in index order.
-    let mut points: Vec<Vec<Evaluation>> = vec![Vec::new(); n];
-    let mut failed: Vec<(usize, f64, EvalError)> = Vec::new();
+    // Each variable's results in the order of its stencil's offsets.
+    let mut outcomes: Vec<Vec<(f64, Result<Evaluation, EvalError>)>> = vec![Vec::new(); n];
     for (&(index, t), result) in tasks.iter().zip(results) {
-        match result {
-            Ok(e) => points[index].push(e),
-            Err(source) => {
-                if failed.last().is_none_or(|f| f.0 != index) {
-                    failed.push((index, x[index] + t, source));
-                }
-            }
+        outcomes[index].push((t, result));
+    }
+    let mut points: Vec<Vec<Evaluation>> = vec![Vec::new(); n];
+    let mut rescues: Vec<(usize, Rescue)> = Vec::new();
+    for (index, outcome) in outcomes.into_iter().enumerate() {
+        if outcome.iter().all(|(_, r)| r.is_ok()) {
+            points[index] = outcome.into_iter().filter_map(|(_, r)| r.ok()).collect();
+        } else {
+            let down = (x[index] - settings.step(index, x[index])) - x[index];
+            rescues.push((
+                index,
+                rescue(outcome, x[index], down, lower[index], upper[index]),
+            ));
         }
     }
-    for (index, value, source) in failed {
-        let down = (x[index] - settings.step(index, x[index])) - x[index];
-        let retry = (x[index] + down >= lower[index] && stencils[index].offsets != [down])
-            .then(|| perturbed(index, down));
-        *evaluations += u64::from(retry.is_some());
-        match retry {
-            Some(Ok(e)) => {
-                stencils[index] = Stencil::one_sided(down);
-                points[index] = vec![e];
-            }
-            _ => {
-                return Err(FdError::Evaluation {
-                    index,
-                    value,
-                    source,
-                })
-            }
-        }
+
+    // The rescues' evaluations, in parallel like the first ones, then each in index order.
+    let retries: Vec<(usize, f64)> = rescues
+        .iter()
+        .filter_map(|(i, r)| r.retry.map(|t| (*i, t)))
+        .collect();
+    let costs: Vec<f64> = retries
+        .iter()
+        .map(|&(i, _)| problem.neighbour_cost(i))
+        .collect();
+    let mut retried = longest_first(&costs, |k| perturbed(retries[k].0, retries[k].1)).into_iter();
+    *evaluations += retries.len() as u64;
+    for (index, r) in rescues {
+        let retry = r
+            .retry
+            .map(|t| (t, retried.next().expect("one result per retry")));
+        let (s, p) = r
+            .resolve(retry)
+            .map_err(|(t, source)| FdError::Evaluation {
+                index,
+                value: x[index] + t,
+                source,
+            })?;
+        stencils[index] = s;
+        points[index] = p;
     }
 
     let mut grad = vec![0.0; n];
@@ -480,4 +563,118 @@ pub fn derivatives_with<P: Nlp + ?Sized>(
         jac_eq,
         jac_in,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// f(x) = exp(x), failing where `fails` says.
+    struct Exp {
+        fails: fn(f64) -> bool,
+    }
+
+    impl Nlp for Exp {
+        fn num_vars(&self) -> usize {
+            1
+        }
+        fn num_eq(&self) -> usize {
+            0
+        }
+        fn num_ineq(&self) -> usize {
+            0
+        }
+        fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
+            (vec![f64::NEG_INFINITY], vec![f64::INFINITY])
+        }
+        fn evaluate(&self, x: &[f64]) -> Result<Evaluation, EvalError> {
+            if (self.fails)(x[0]) {
+                return Err(EvalError::Failed(format!("ground impact at x = {}", x[0])));
+            }
+            Ok(Evaluation {
+                objective: x[0].exp(),
+                eq: Vec::new(),
+                ineq: Vec::new(),
+            })
+        }
+    }
+
+    const X: f64 = 1.0;
+
+    /// The central step at X: eps^(1/3) * max(|X|, 1).
+    fn h() -> f64 {
+        (X + f64::EPSILON.cbrt()) - X
+    }
+
+    /// The derivative at X by central differences and the evaluations it took.
+    fn central(fails: fn(f64) -> bool) -> (Result<Derivatives, FdError>, u64) {
+        let p = Exp { fails };
+        let base = p.evaluate(&[X]).unwrap();
+        let (lo, hi) = p.bounds();
+        let mut count = 0;
+        let d = derivatives(
+            &p,
+            &[X],
+            &base,
+            &lo,
+            &hi,
+            &FdSettings::central(),
+            &mut count,
+        );
+        (d, count)
+    }
+
+    /// Rounding: each value is within one ulp of exp, so a formula with weights w_k / h is
+    /// off by at most sum |w_k| ulp(e^(X + 2h)) / h.
+    fn rounding(weights: f64) -> f64 {
+        weights * (f64::EPSILON * (X + 2.0 * h()).exp()) / h()
+    }
+
+    /// x + h fails: the backward second-order formula (3 f(x) - 4 f(x - h) + f(x - 2h)) / 2h,
+    /// whose error is -h^2/3 f'''(xi) for some xi in (x - 2h, x), |f'''| <= e^x there: about
+    /// 3e-11, beside 4e-10 of rounding; the first-order backward difference is off by
+    /// h/2 f'' = 8e-6.
+    #[test]
+    fn central_difference_with_the_upper_side_failed_is_second_order_backward() {
+        let (d, count) = central(|x| x > X + 0.5 * h());
+        let g = d.unwrap().grad[0];
+        let tol = h() * h() / 3.0 * X.exp() + rounding(4.0);
+        assert!(
+            (g - X.exp()).abs() <= tol,
+            "error {:e} > {tol:e}",
+            g - X.exp()
+        );
+        assert_eq!(count, 3);
+    }
+
+    /// x - h and x + 2h fail: the forward difference (f(x + h) - f(x)) / h, which is
+    /// f' + h/2 f'' + h^2/6 f'''(xi) for some xi in (x, x + h): within h^2/6 e^(x + h) (2e-11)
+    /// and rounding (1 ulp / h per point, 2e-10) of f' + h/2 e^x.
+    #[test]
+    fn central_difference_with_only_the_forward_point_left_is_forward() {
+        let (d, count) = central(|x| x < X - 0.5 * h() || x > X + 1.5 * h());
+        let g = d.unwrap().grad[0];
+        let want = X.exp() * (1.0 + 0.5 * h());
+        let tol = h() * h() / 6.0 * (X + h()).exp() + rounding(2.0);
+        assert!(
+            (g - want).abs() <= tol,
+            "{g} vs {want}: {:e} > {tol:e}",
+            g - want
+        );
+        assert_eq!(count, 3);
+    }
+
+    /// Both sides fail: no derivative, the first failure named, no point evaluated again.
+    #[test]
+    fn central_difference_with_both_sides_failed_fails() {
+        let (d, count) = central(|x| x != X);
+        match d {
+            Err(FdError::Evaluation { index, value, .. }) => {
+                assert_eq!(index, 0);
+                assert_eq!(value, X + h());
+            }
+            other => panic!("expected a failure, got {other:?}"),
+        }
+        assert_eq!(count, 2);
+    }
 }

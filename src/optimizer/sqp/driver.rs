@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 use super::super::fd::{derivatives_with, Derivatives, FdError, FdKind, FdSettings, Neighbour};
 use super::super::nlp::{evaluate_checked, EvalError, Evaluation, Nlp};
 use super::history::IterRecord;
-use super::line_search::{Accepted, LineSearch};
+use super::line_search::{Accepted, LineSearch, SearchFailure};
 use super::qp::{clamp_to_bounds, damped_bfgs, inf_norm, solve_qp, Iterate, QpStep};
 use super::{check_input, Multipliers, SqpSettings, SqpState, SqpStatus};
 
@@ -160,7 +160,7 @@ impl Sqp {
         problem.problem("evaluate", |p| Ok(evaluate_checked(p, x)))
     }
 
-    fn derivatives<P: Nlp>(
+    pub(super) fn derivatives<P: Nlp>(
         &mut self,
         problem: &mut Problem<P>,
         x: &[f64],
@@ -568,12 +568,13 @@ impl<P: Nlp> Solver<P, SqpState> for Sqp {
         let Accepted {
             x,
             eval,
+            deriv,
             merit,
             alpha,
             corrected,
         } = match searched {
             Ok(a) => a,
-            Err(reason) => {
+            Err(SearchFailure::NoDecrease(reason)) => {
                 let (status, message) = self.line_search_failure(&cur, &search, reason);
                 if status == SqpStatus::Stalled && self.refine_derivatives(problem, &cur)? {
                     record.evaluations = self.evaluations;
@@ -581,18 +582,11 @@ impl<P: Nlp> Solver<P, SqpState> for Sqp {
                 }
                 return self.exit(state, record, status, message);
             }
-        };
-
-        let deriv = match self.derivatives(problem, &x, &eval)? {
-            Ok(dv) => dv,
-            Err(e) => {
-                let status = SqpStatus::EvaluationFailed {
-                    reason: format!(
-                        "at the point accepted by the line search (step {alpha:.3e}): {e}"
-                    ),
-                };
-                let message = format!("{status}; the result is the iterate before that step");
-                record.evaluations = self.evaluations;
+            Err(SearchFailure::Derivatives(reason)) => {
+                let status = SqpStatus::DerivativesFailed { reason };
+                let message = format!(
+                    "{status}; the result is the last iterate whose derivatives were formed"
+                );
                 return self.exit(state, record, status, message);
             }
         };

@@ -4,7 +4,7 @@
 use argmin::core::{Error, Problem};
 use nalgebra::{DMatrix, DVector};
 
-use super::super::fd::neighbours_ahead;
+use super::super::fd::{neighbours_ahead, Derivatives, FdError};
 use super::super::nlp::{evaluate_checked, EvalError, Evaluation, Nlp};
 use super::driver::Sqp;
 use super::qp::{clamp_to_bounds, solve_qp, Iterate};
@@ -15,7 +15,10 @@ impl Sqp {
     }
 
     /// Backtracking Armijo search on the l1 merit along `search.d`; a failed
-    /// evaluation halves the step. When the full step is rejected, one
+    /// evaluation halves the step. A point accepted is the next iterate only if its
+    /// derivatives can be formed: if not, it is rejected and the search goes on as from a
+    /// failed evaluation (or from a failed correction), up to [`DERIVATIVE_REJECTIONS`]
+    /// times. When the full step is rejected, one
     /// second-order correction is tried first against the Maratos effect
     /// (Nocedal & Wright, sections 15.5-15.6 and 18.3): the QP is re-solved with
     /// the constraints' constants c(x + d) - J d.
@@ -31,16 +34,23 @@ impl Sqp {
         problem: &mut Problem<P>,
         cur: &Iterate,
         search: &LineSearch<'_>,
-    ) -> Result<Result<Accepted, String>, Error> {
+    ) -> Result<Result<Accepted, SearchFailure>, Error> {
         let (merit0, slope) = (search.merit0, search.slope);
         let spare = rayon::current_num_threads() > 1;
         let guess = std::mem::take(&mut self.backtracked) && spare;
         let mut alpha = 1.0;
         let mut last_failure: Option<String> = None;
+        let mut rejected = Rejections::default();
         let mut flown: Vec<Flown> = Vec::new();
         self.ahead.clear();
         loop {
             if alpha < self.settings.min_step {
+                if rejected.count > 0 {
+                    return Ok(Err(SearchFailure::Derivatives(format!(
+                        "{}; no other step down to {alpha:.3e} gave sufficient decrease of the l1 merit function",
+                        rejected.account()
+                    ))));
+                }
                 let mut reason = format!(
                     "no sufficient decrease of the l1 merit function down to step {alpha:.3e} (merit {merit0:.9e}, slope {slope:.3e})"
                 );
@@ -48,7 +58,7 @@ impl Sqp {
                     reason.push_str("; last failed evaluation ");
                     reason.push_str(f);
                 }
-                return Ok(Err(reason));
+                return Ok(Err(SearchFailure::NoDecrease(reason)));
             }
             let xt = self.trial_point(cur, search.d, alpha);
             let evaluated = match flown.iter().position(|f| f.alpha == alpha) {
@@ -76,16 +86,26 @@ impl Sqp {
                 Ok(et) => et,
             };
             let next = match self.judge(search, alpha, &et) {
-                Judged::Accepted(merit) => {
-                    self.backtracked = alpha < 1.0;
-                    return Ok(Ok(Accepted {
-                        x: xt,
-                        eval: et,
-                        merit,
-                        alpha,
-                        corrected: false,
-                    }));
-                }
+                Judged::Accepted(merit) => match self.derivatives(problem, &xt, &et)? {
+                    Ok(deriv) => {
+                        self.backtracked = alpha < 1.0;
+                        return Ok(Ok(Accepted {
+                            x: xt,
+                            eval: et,
+                            deriv,
+                            merit,
+                            alpha,
+                            corrected: false,
+                        }));
+                    }
+                    Err(e) => {
+                        if let Some(failure) = rejected.add(alpha, false, e) {
+                            return Ok(Err(failure));
+                        }
+                        alpha *= 0.5;
+                        continue;
+                    }
+                },
                 Judged::Next(next) => next,
             };
             if alpha == 1.0 && search.second_order_correction {
@@ -94,8 +114,24 @@ impl Sqp {
                     .flatten();
                 let xb = beside.map(|b| self.trial_point(cur, search.d, b));
                 let (corrected, back) = self.corrected_step(problem, cur, search, &et, xb)?;
-                if let Some(a) = corrected {
-                    return Ok(Ok(a));
+                if let Some((x, eval, merit)) = corrected {
+                    match self.derivatives(problem, &x, &eval)? {
+                        Ok(deriv) => {
+                            return Ok(Ok(Accepted {
+                                x,
+                                eval,
+                                deriv,
+                                merit,
+                                alpha,
+                                corrected: true,
+                            }))
+                        }
+                        Err(e) => {
+                            if let Some(failure) = rejected.add(alpha, true, e) {
+                                return Ok(Err(failure));
+                            }
+                        }
+                    }
                 }
                 if let (Some(alpha), Some(eval)) = (beside, back) {
                     flown.push(Flown { alpha, eval });
@@ -179,8 +215,9 @@ impl Sqp {
         *problem.counts.entry("evaluate").or_insert(0) += 1;
     }
 
-    /// The second-order-corrected full step, if it gives sufficient decrease; and the
-    /// evaluation of `backtracked`, flown alongside it when given and the correction is tried.
+    /// The second-order-corrected full step (point, evaluation, merit), if it gives
+    /// sufficient decrease; and the evaluation of `backtracked`, flown alongside it when given
+    /// and the correction is tried.
     #[allow(clippy::type_complexity)]
     fn corrected_step<P: Nlp>(
         &mut self,
@@ -189,7 +226,7 @@ impl Sqp {
         search: &LineSearch<'_>,
         full: &Evaluation,
         backtracked: Option<Vec<f64>>,
-    ) -> Result<(Option<Accepted>, Option<Result<Evaluation, EvalError>>), Error> {
+    ) -> Result<(Option<Corrected>, Option<Result<Evaluation, EvalError>>), Error> {
         let shift = |c: &[f64], jac: &DMatrix<f64>| -> Vec<f64> {
             (DVector::from_column_slice(c) - jac * search.d)
                 .iter()
@@ -221,13 +258,7 @@ impl Sqp {
         };
         let mt = self.merit(&et);
         let accepted =
-            (mt <= search.merit0 + self.settings.armijo * search.slope).then_some(Accepted {
-                x: xt,
-                eval: et,
-                merit: mt,
-                alpha: 1.0,
-                corrected: true,
-            });
+            (mt <= search.merit0 + self.settings.armijo * search.slope).then_some((xt, et, mt));
         Ok((accepted, back))
     }
 
@@ -247,6 +278,47 @@ impl Sqp {
 /// The step flown beside the full one after a search that backtracked: the safeguard's
 /// lower end at the full step, which a full step whose merit rose far gives.
 const GUESSED_STEP: f64 = 0.1;
+
+/// Points accepted by a search but rejected for their derivatives, after which it ends.
+const DERIVATIVE_REJECTIONS: u32 = 10;
+
+/// A second-order-corrected point with sufficient decrease: point, evaluation, merit.
+type Corrected = (Vec<f64>, Evaluation, f64);
+
+/// The accepted points a search rejected because their derivatives failed.
+#[derive(Default)]
+struct Rejections {
+    count: u32,
+    /// The last: its step, whether corrected, and why.
+    last: Option<(f64, bool, FdError)>,
+}
+
+impl Rejections {
+    /// Notes a rejection; the failure that ends the search once there are
+    /// [`DERIVATIVE_REJECTIONS`].
+    fn add(&mut self, alpha: f64, corrected: bool, error: FdError) -> Option<SearchFailure> {
+        self.count += 1;
+        self.last = Some((alpha, corrected, error));
+        (self.count >= DERIVATIVE_REJECTIONS).then(|| SearchFailure::Derivatives(self.account()))
+    }
+
+    fn account(&self) -> String {
+        let (alpha, corrected, error) = self.last.as_ref().expect("a rejection was noted");
+        let corrected = if *corrected { ", corrected" } else { "" };
+        format!(
+            "the finite differences failed at each of the {} point(s) the line search accepted, the last at step {alpha:.3e}{corrected}: {error}",
+            self.count
+        )
+    }
+}
+
+/// Why a line search found no next iterate.
+pub(super) enum SearchFailure {
+    /// No step down to `min_step` gave sufficient decrease.
+    NoDecrease(String),
+    /// Steps that did had no derivatives.
+    Derivatives(String),
+}
 
 /// A trial flown ahead of the search, with its step.
 struct Flown {
@@ -268,10 +340,11 @@ pub(super) struct LineSearch<'a> {
     pub(super) second_order_correction: bool,
 }
 
-/// The point a line search accepted.
+/// The point a line search accepted, with its derivatives.
 pub(super) struct Accepted {
     pub(super) x: Vec<f64>,
     pub(super) eval: Evaluation,
+    pub(super) deriv: Derivatives,
     pub(super) merit: f64,
     pub(super) alpha: f64,
     /// Reached by the second-order correction.

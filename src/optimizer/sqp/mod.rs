@@ -155,7 +155,13 @@ pub enum SqpStatus {
     Infeasible {
         violation: f64,
     },
+    /// The starting point, or its derivatives, could not be evaluated.
     EvaluationFailed {
+        reason: String,
+    },
+    /// Every point the line search accepted (down to `min_step`, or a bounded number of
+    /// them) was rejected because its finite-difference derivatives could not be formed.
+    DerivativesFailed {
         reason: String,
     },
     LineSearchFailed {
@@ -175,6 +181,7 @@ impl SqpStatus {
             SqpStatus::IterationLimit => "iteration_limit",
             SqpStatus::Infeasible { .. } => "infeasible",
             SqpStatus::EvaluationFailed { .. } => "evaluation_failed",
+            SqpStatus::DerivativesFailed { .. } => "derivatives_failed",
             SqpStatus::LineSearchFailed { .. } => "line_search_failed",
             SqpStatus::QpFailed { .. } => "qp_failed",
         }
@@ -192,6 +199,9 @@ impl fmt::Display for SqpStatus {
                 "locally infeasible: the elastic QP cannot reduce the constraint violation {violation:e}"
             ),
             SqpStatus::EvaluationFailed { reason } => write!(f, "evaluation failed: {reason}"),
+            SqpStatus::DerivativesFailed { reason } => {
+                write!(f, "derivatives failed: {reason}")
+            }
             SqpStatus::LineSearchFailed { reason } => write!(f, "line search failed: {reason}"),
             SqpStatus::QpFailed { reason } => write!(f, "QP subproblem failed: {reason}"),
         }
