@@ -40,10 +40,11 @@ fn shipped() -> Vec<Problem> {
 }
 
 /// The shipped optimizations, by path in problems/.
-const OPTIMIZATIONS: [&str; 14] = [
+const OPTIMIZATIONS: [&str; 15] = [
     "delta_iii.toml",
     "delta_iii_dp.toml",
     "flat_earth_linear_tangent.toml",
+    "flat_earth_linear_tangent_law.toml",
     "leo_meo_apogee_kick.toml",
     "leo_meo_electric.toml",
     "leo_meo_two_burn.toml",

@@ -155,6 +155,46 @@ fn flat_earth_pitch_table_optimum_is_the_linear_tangent_law() {
 }
 
 #[test]
+fn flat_earth_linear_tangent_law_optimum_is_the_indirect_solution() {
+    // The same problem steered by the law tan(theta) = tan(theta0) + rate t itself, on
+    // Dormand-Prince 1e-12: the optimum is the indirect solution's (a = tan(theta0), b = -rate),
+    // to the accuracy of the two integrations (the indirect one is RK4 with 20,000 steps, its
+    // error ~(5 ms)^4 relative) and of the terminal conditions (1e-9 scaled).
+    let (a, b, tf) = indirect_solution();
+    let opt = optimize_from(&problem("flat_earth_linear_tangent_law.toml"), None)
+        .expect("optimizer runs");
+    assert_eq!(
+        opt.result.status,
+        SqpStatus::Converged,
+        "{}",
+        opt.result.message
+    );
+    assert!(opt.result.kkt_optimality <= 1e-5 && opt.result.max_violation <= 1e-9);
+    let t_opt = opt.flight.last().unwrap().point.t;
+    assert!(
+        (t_opt - tf).abs() / tf < 1e-8,
+        "minimum time {t_opt} s vs indirect {tf} s"
+    );
+    let (theta0, rate) = (opt.design[0], opt.design[1]);
+    assert!(
+        (theta0.to_radians().tan() - a).abs() < 1e-6 * a.abs(),
+        "tan(theta0) = {} vs a = {a}",
+        theta0.to_radians().tan()
+    );
+    assert!(
+        (rate + b).abs() < 1e-6 * b.abs(),
+        "rate {rate} vs -b = {}",
+        -b
+    );
+    // Three numbers instead of 22: a few iterations, not the table's dozens.
+    assert!(
+        opt.result.iterations <= 15,
+        "{} iterations",
+        opt.result.iterations
+    );
+}
+
+#[test]
 fn minotaur_iterates_are_bit_identical_with_one_two_and_three_threads() {
     // Its later-phase variables resume the nominal flight, whichever thread flew it.
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/minotaur_v_mto.toml");
