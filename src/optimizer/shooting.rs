@@ -24,7 +24,7 @@ pub struct Shooting {
     pub start: Start,
     /// The last designs flown as nominals, newest last.
     nominals: Mutex<Vec<Arc<Nominal>>>,
-    /// Some integration controls its error, so perturbed flights replay a nominal's steps.
+    /// Some integration controls its error, so every flight replays the reference's steps.
     adaptive: bool,
     /// The discretization every flight of an adaptive mission replays: the nominal whose
     /// error control chose the steps (see [`Shooting::refresh`]).
