@@ -526,3 +526,35 @@ fn minotaur_on_dormand_prince_converges_to_the_rk4_files_optimum() {
     // 402.177 kg either way, within a gram.
     assert!((va - vb).abs() < 1e-3, "{vb} kg vs RK4's {va} kg");
 }
+
+#[test]
+fn a_pitch_knot_perturbation_resumes_at_the_kink_before_it_as_if_flown_from_launch() {
+    // delta_iii_dp as the optimizer flies it: its integrations end at the pitch knots, and a
+    // flight whose knot k moved is resumed at knot k - 1 (linear interpolation: nothing before
+    // it changes). It ends as the same flight from launch on the same grid does.
+    let p = load("delta_iii_dp.toml");
+    let s = Shooting::new(&p.mission, p.formulation.as_ref().unwrap()).unwrap();
+    let x0 = s.initial();
+    let m0 = s.mission(&x0, true).unwrap();
+    assert!(m0.split_at_kinks);
+    let nominal = mission::fly_replaying(&m0, &mission::fly_recording(&m0, 0), 0);
+    let knots = [
+        0.0, 10.0, 20.0, 30.0, 40.0, 50.0, 60.0, 70.0, 80.0, 90.0, 100.0, 115.0, 130.0,
+    ];
+    for k in [2, 5, 12] {
+        let mut x = x0.clone();
+        x[k] += 0.5;
+        let m = s.mission(&x, true).unwrap();
+        let resumed = mission::fly_near_from(&m, &nominal, 0, knots[k - 1]);
+        let launched = mission::fly_near(&m, &nominal, 0);
+        assert_eq!(resumed.status, mission::Status::Completed);
+        assert_eq!(resumed.records.len(), launched.records.len(), "knot {k}");
+        let (a, b) = (resumed.last().unwrap(), launched.last().unwrap());
+        assert_eq!(a.point.t.to_bits(), b.point.t.to_bits(), "knot {k}");
+        assert_eq!(a.point.x.mass_kg.to_bits(), b.point.x.mass_kg.to_bits());
+        assert_eq!(a.point.x.r_m.to_bits(), b.point.x.r_m.to_bits(), "knot {k}");
+        // And it did move the flight.
+        let n = nominal.flight.last().unwrap();
+        assert!(a.point.x.r_m != n.point.x.r_m || a.point.t != n.point.t);
+    }
+}

@@ -55,6 +55,7 @@ fn settings(method: Method) -> Settings {
         method,
         max_steps: 1_000_000,
         event_time_tol_s: 1e-9,
+        first_step_s: None,
     }
 }
 
@@ -211,6 +212,7 @@ fn rk4_locates_apogee_to_its_truncation_error() {
     for (err, step_s) in errs.iter_mut().zip([20.0, 10.0]) {
         let s = Settings {
             event_time_tol_s: tol,
+            first_step_s: None,
             ..settings(Method::Rk4 { step_s })
         };
         let out = run(&kepler, &x0, period(), &s, &apogee_event(&radial_velocity));
@@ -607,6 +609,7 @@ fn invalid_settings_are_errors() {
     cases.push((
         Settings {
             event_time_tol_s: 0.0,
+            first_step_s: None,
             ..base
         },
         [1.0],
@@ -763,6 +766,7 @@ fn dopri_replayed_steps_give_the_event_time_a_smooth_derivative() {
     let x0 = state_at_true_anomaly(30f64.to_radians());
     let s = Settings {
         event_time_tol_s: 1e-12,
+        first_step_s: None,
         ..settings(dopri(1e-9))
     };
     let ev = apogee_event(&radial_velocity);

@@ -236,7 +236,10 @@ pub(super) fn dopri<X: Vector, S: System<X>>(
     let mut stop = breaks.next().unwrap_or(t_end);
     let mut h = match replay {
         Some(_) => 0.0,
-        None => initial_step(sys, t, &x, &k1, tol, h_max.min(stop - t)),
+        None => match run.first_step {
+            Some(h) => h.min(h_max),
+            None => initial_step(sys, t, &x, &k1, tol, h_max.min(stop - t)),
+        },
     };
     let mut next_point = 0;
     let (mut steps, mut fac_old, mut rejected) = (0, 1e-4_f64, false);
@@ -323,6 +326,7 @@ pub(super) fn dopri<X: Vector, S: System<X>>(
                 stop: Stop::Event { index },
                 steps,
                 error,
+                next_step: proposed,
             });
         }
         on_step(&step);
@@ -333,6 +337,7 @@ pub(super) fn dopri<X: Vector, S: System<X>>(
                 stop: Stop::EndTime,
                 steps,
                 error,
+                next_step: proposed,
             });
         }
         let fac = (fac11 / fac_old.powf(BETA) / SAFE).clamp(1.0 / FAC_MAX, 1.0 / FAC_MIN);

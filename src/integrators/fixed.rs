@@ -104,6 +104,7 @@ pub(super) fn fixed<X: Vector, S: System<X>>(
                 stop,
                 steps: k + 1,
                 error: 0.0,
+                next_step: 0.0,
             });
         }
         let interp = Interp::Hermite { f0: k1, f1 };
@@ -122,5 +123,6 @@ pub(super) fn fixed<X: Vector, S: System<X>>(
         stop: Stop::EndTime,
         steps: n,
         error: 0.0,
+        next_step: 0.0,
     })
 }

@@ -118,6 +118,9 @@ pub struct Settings {
     /// Width of the final bracket around an event time; also the dead time after the
     /// start during which no event fires (see [`integrate`]).
     pub event_time_tol_s: f64,
+    /// The first step of an adaptive method (s), e.g. the size proposed where an integration
+    /// just like this one ended; `None`: chosen from the derivatives at the start.
+    pub first_step_s: Option<f64>,
 }
 
 /// Which sign changes of an event function count.
@@ -194,6 +197,9 @@ pub struct Outcome<X> {
     /// The largest error estimate of a step relative to the tolerance (error control accepts
     /// up to 1; replayed steps may exceed it); 0 for fixed steps.
     pub error: f64,
+    /// The size error control proposed for the last step before it was cut to the end (an
+    /// adaptive method's; 0 for fixed steps or none taken).
+    pub next_step: f64,
 }
 
 /// Integration failure; every variant but `InvalidSettings` carries the last good time and state.
@@ -271,6 +277,7 @@ pub fn integrate_steps<X: Vector, S: System<X>>(
             stop: Stop::EndTime,
             steps: 0,
             error: 0.0,
+            next_step: 0.0,
         });
     }
     let mut scan = EventScan::new(events, t0, settings.event_time_tol_s);
@@ -280,6 +287,7 @@ pub fn integrate_steps<X: Vector, S: System<X>>(
         t_end,
         max_steps: settings.max_steps,
         breaks,
+        first_step: settings.first_step_s,
     };
     match settings.method {
         Method::Rk4 { step_s } => fixed(sys, Fixed::Rk4, step_s, run, &mut scan, on_step),
@@ -343,6 +351,7 @@ struct Run<'x, X> {
     max_steps: usize,
     /// Increasing times the Dormand-Prince steps end on.
     breaks: &'x [f64],
+    first_step: Option<f64>,
 }
 
 /// Cubic Hermite interpolation between (t0, x0, f0) and (t1, x1, f1).

@@ -112,6 +112,9 @@ pub struct Mission {
     pub output_interval_s: Option<f64>,
     /// Records for path limits instead (the output sampling then does not apply).
     pub path_grid: Option<PathGrid>,
+    /// Adaptive integrations end at the steering's kinks in time (table knots), and a new one
+    /// starts there: the flight can then be resumed at each ([`fly_near_from`]).
+    pub split_at_kinks: bool,
 }
 
 /// Records on a grid of each segment's own time, whatever the integrator's steps: path limits
@@ -250,12 +253,15 @@ impl Flight {
     }
 }
 
-/// The flight's state just before a phase starts: a flight whose inputs differ only from that
-/// phase on can resume here instead of flying again from launch, with the same bits.
+/// The flight's state just before a phase starts, or at a kink inside one (see
+/// [`Mission::split_at_kinks`]): a flight whose inputs differ only from there on can resume here
+/// instead of flying again from launch.
 #[derive(Debug, Clone)]
 struct Resume {
-    /// The phase about to start.
+    /// The phase about to start, or (at a kink) the phase in flight.
     phase: usize,
+    /// At a kink inside `phase` rather than at its start.
+    kink: bool,
     state: RunState,
     records: usize,
     events: usize,
@@ -278,7 +284,7 @@ impl Recorded {
     /// or one never reached): what a flight resumed there flies again.
     pub fn share_from(&self, phase: usize) -> f64 {
         let total = self.flight.records.len();
-        match self.resumes.iter().find(|r| r.phase == phase) {
+        match self.resumes.iter().find(|r| r.phase == phase && !r.kink) {
             Some(r) => total.saturating_sub(r.records) as f64 / total.max(1) as f64,
             None => 1.0,
         }
@@ -352,31 +358,55 @@ pub fn fly_replaying(m: &Mission, near: &Recorded, rows: usize) -> Recorded {
 pub fn fly_near(m: &Mission, near: &Recorded, phase: usize) -> Flight {
     let rows = expected_rows(near.flight.records.len());
     let mut run = Runner::new(m, StepLog::Replay(&near.steps), rows);
-    let Some(from) = near.resumes.iter().find(|r| r.phase == phase) else {
+    let Some(from) = near.resumes.iter().find(|r| r.phase == phase && !r.kink) else {
         run.start_phase(0);
         run.fly();
         return run.finish();
     };
-    let nominal = &near.flight;
-    run.s = from.state.clone();
-    run.flight
-        .records
-        .extend_from_slice(&nominal.records[..from.records]);
-    run.flight
-        .downrange_m
-        .extend_from_slice(&nominal.downrange_m[..from.records]);
-    run.flight.events = nominal.events[..from.events].to_vec();
-    run.flight.peaks = from.peaks;
-    run.flight.tapered = nominal
-        .tapered
-        .iter()
-        .copied()
-        .filter(|&(i, _)| i < from.records)
-        .collect();
-    run.flight.phase_start_delta_v_m_s = nominal.phase_start_delta_v_m_s[..from.phase].to_vec();
+    run.restore(&near.flight, from);
     run.start_phase(from.phase);
     if !m.phases[from.phase].terminate {
         run.fly_phases();
+    }
+    run.finish()
+}
+
+/// [`fly_near`] for a mission that differs from `near`'s only in the steering law phase `phase`
+/// sets, and only from time `t` on (a table's values past a knot): resumed at the last of
+/// `near`'s resume points at or before `t`, from that phase's start on (at a kink, where `near`
+/// split its integrations, [`Mission::split_at_kinks`]), with the law in flight taken from `m`.
+pub fn fly_near_from(m: &Mission, near: &Recorded, phase: usize, t: f64) -> Flight {
+    let from = near
+        .resumes
+        .iter()
+        .rev()
+        .find(|r| r.phase >= phase && r.state.t <= t);
+    let Some(from) = from else {
+        return fly_near(m, near, phase);
+    };
+    let rows = expected_rows(near.flight.records.len());
+    let mut run = Runner::new(m, StepLog::Replay(&near.steps), rows);
+    run.restore(&near.flight, from);
+    // The law in flight there, as `m` sets it (a pitch-over's start is the flight's).
+    let current = if from.kink {
+        from.phase
+    } else {
+        from.phase - 1
+    };
+    let law = m.phases[..=current]
+        .iter()
+        .rev()
+        .find_map(|p| p.steering.as_ref());
+    if let Some(law) = law.filter(|l| !matches!(l, Steering::PitchOver { .. })) {
+        run.s.steering = law.clone();
+    }
+    if from.kink {
+        run.fly_phases();
+    } else {
+        run.start_phase(from.phase);
+        if !m.phases[from.phase].terminate {
+            run.fly_phases();
+        }
     }
     run.finish()
 }

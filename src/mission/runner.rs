@@ -8,7 +8,9 @@ use super::{
     MAX_OUTPUT_ROWS,
 };
 use crate::dynamics::{Burning, Point, Segment, State};
-use crate::integrators::{self, Direction, Event, IntegrationError, Settings, Steps, Stop, System};
+use crate::integrators::{
+    self, Direction, Event, IntegrationError, Method, Settings, Steps, Stop, System,
+};
 use crate::quantity::Quantity;
 use crate::steering::Steering;
 
@@ -42,6 +44,10 @@ pub(super) struct RunState {
     pub(super) side_fired: Vec<bool>,
     /// Integrations so far (the rail, pad holds, segments): the next one's index in a step log.
     pub(super) integrations: usize,
+    /// The step error control proposed last (s), and the first step of the next integration
+    /// when it goes on from a kink where the last one ended.
+    pub(super) last_step_s: f64,
+    pub(super) first_step_s: Option<f64>,
 }
 
 /// What a flight does with its integrations' Dormand-Prince step grids.
@@ -115,6 +121,8 @@ impl<'m> Runner<'m> {
                 held_since_s: None,
                 side_fired: vec![false; m.side_events.len()],
                 integrations: 0,
+                last_step_s: 0.0,
+                first_step_s: None,
             },
             flight: Flight {
                 status: Status::Completed,
@@ -219,17 +227,45 @@ impl<'m> Runner<'m> {
     }
 
     /// Apply phase `i`'s actions and settings at the current time.
+    /// Keeps a resume point here (when recording): before phase `phase` starts, or at a kink
+    /// inside it.
+    fn keep_resume(&mut self, phase: usize, kink: bool) {
+        if let Some(resumes) = &mut self.resumes {
+            resumes.push(Resume {
+                phase,
+                kink,
+                state: self.s.clone(),
+                records: self.flight.records.len(),
+                events: self.flight.events.len(),
+                peaks: self.flight.peaks,
+            });
+        }
+    }
+
+    /// Takes up `nominal`'s flight at its resume point `from`.
+    pub(super) fn restore(&mut self, nominal: &Flight, from: &Resume) {
+        self.s = from.state.clone();
+        self.flight
+            .records
+            .extend_from_slice(&nominal.records[..from.records]);
+        self.flight
+            .downrange_m
+            .extend_from_slice(&nominal.downrange_m[..from.records]);
+        self.flight.events = nominal.events[..from.events].to_vec();
+        self.flight.peaks = from.peaks;
+        self.flight.tapered = nominal
+            .tapered
+            .iter()
+            .copied()
+            .filter(|&(i, _)| i < from.records)
+            .collect();
+        let started = from.phase + usize::from(from.kink);
+        self.flight.phase_start_delta_v_m_s = nominal.phase_start_delta_v_m_s[..started].to_vec();
+    }
+
     pub(super) fn start_phase(&mut self, i: usize) {
         if i > 0 {
-            if let Some(resumes) = &mut self.resumes {
-                resumes.push(Resume {
-                    phase: i,
-                    state: self.s.clone(),
-                    records: self.flight.records.len(),
-                    events: self.flight.events.len(),
-                    peaks: self.flight.peaks,
-                });
-            }
+            self.keep_resume(i, false);
         }
         let m = self.m;
         let phase = &m.phases[i];
@@ -428,6 +464,13 @@ impl<'m> Runner<'m> {
                     end_kind = EndKind::Burnout(k);
                 }
             }
+            // An adaptive integration ends at the next kink of the steering, to resume there.
+            if m.split_at_kinks && matches!(self.s.settings.method, Method::DormandPrince { .. }) {
+                let steering_kinks = self.segment().steering_breaks(self.s.t, t_end);
+                if let Some(&kink) = steering_kinks.first() {
+                    (t_end, end_kind) = (kink, EndKind::Kink);
+                }
+            }
             if let EndKind::Next(source) = end_kind {
                 if t_end == self.s.t {
                     if self.fire(source) {
@@ -483,6 +526,11 @@ impl<'m> Runner<'m> {
                         if starts_next {
                             self.advance();
                         }
+                    }
+                    EndKind::Kink => {
+                        self.s.first_step_s = Some(self.s.last_step_s);
+                        self.keep_resume(self.s.phase, true);
+                        continue;
                     }
                     EndKind::TimeLimit => {
                         let reason = format!(
@@ -685,6 +733,7 @@ impl<'m> Runner<'m> {
             }
         }
         let mut steps = self.next_steps();
+        let first_step = self.s.first_step_s.take();
         let mut rows = std::mem::take(&mut self.rows);
         // (After a hold on the pad, the segment's engines are timed from the lift-off.)
         let seg = self.segment();
@@ -743,6 +792,7 @@ impl<'m> Runner<'m> {
             })
             .collect();
         let mut settings = self.s.settings;
+        settings.first_step_s = first_step;
         settings.max_steps = self.s.steps_left;
         // Samples every `interval` (and at the segment's end), or at every step: the path grid's
         // at t0 + k dt from the segment's start t0, the output's at multiples of dt.
@@ -863,6 +913,7 @@ impl<'m> Runner<'m> {
         }
         self.rows = rows;
         self.s.steps_left = self.s.steps_left.saturating_sub(outcome.steps);
+        self.s.last_step_s = outcome.next_step;
         self.flight.step_error = self.flight.step_error.max(outcome.error);
         self.s.t = outcome.t;
         self.s.x = outcome.x;
@@ -916,6 +967,8 @@ enum EndKind {
     TimeLimit,
     /// The phase's `max_duration_s`.
     PhaseLimit(f64),
+    /// A kink of the steering ([`crate::mission::Mission::split_at_kinks`]).
+    Kink,
     /// A coast's limit, from the orbital period (s).
     Coast(f64),
 }

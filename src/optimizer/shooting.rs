@@ -7,8 +7,9 @@ use super::formulation::{
     Settings, TerminalConstraint, DEFAULT_PATH_SAMPLE_S,
 };
 use super::nlp::{EvalError, Evaluation, Nlp};
-use crate::design::{Settled, Start};
+use crate::design::{Law, Settled, Start, Target};
 use crate::mission::{self, Flight, Mission, PathGrid, Status};
+use crate::steering::TableVariable;
 use std::sync::{Arc, Mutex};
 
 /// A design flown as a nominal, and its recorded flight.
@@ -33,6 +34,10 @@ pub struct Shooting {
     path_grid: Option<PathGrid>,
     /// The earth's reference radius, for altitudes (m).
     surface_m: f64,
+    /// For each variable that is a value of a time-indexed steering table (on an adaptive
+    /// mission, whose integrations end at the table's knots): the phase setting the law, and
+    /// the time after its start before which the variable changes nothing.
+    knot_start: Vec<Option<(usize, f64)>>,
     pub objective: Objective,
     pub terminal: Vec<TerminalConstraint>,
     pub event: Vec<EventConstraint>,
@@ -85,6 +90,43 @@ fn ks_max(samples: &[(f64, f64)], rho: f64) -> f64 {
     top + sum.ln() / rho
 }
 
+/// Per variable: for a value of a time-indexed table whose knots are not designed, the law's
+/// phase and the knot before which the value changes nothing (the one before it, two before for
+/// a monotone cubic, whose slopes reach one knot further).
+fn knot_starts(start: &Start) -> Vec<Option<(usize, f64)>> {
+    let knots_designed = |law: usize| {
+        start.variables.iter().any(|v| {
+            matches!(v.target, Target::LawParam { law: l, key, .. } if l == law && key == "time_s")
+        })
+    };
+    start
+        .variables
+        .iter()
+        .map(|v| {
+            let Target::LawParam { law, key, index } = v.target else {
+                return None;
+            };
+            let designed = &start.laws[law];
+            let (knots, cubic) = match (&designed.law, key) {
+                (
+                    Law::PitchTable {
+                        variable: TableVariable::ElapsedTime,
+                        knots,
+                        cubic,
+                        ..
+                    },
+                    "pitch_deg",
+                ) => (knots, *cubic),
+                (Law::AlphaTable { knots_s, cubic, .. }, "alpha_deg") => (knots_s, *cubic),
+                _ => return None,
+            };
+            let reach = if cubic { 2 } else { 1 };
+            let before = index.checked_sub(reach).filter(|_| !knots_designed(law))?;
+            Some((designed.phase, knots[before]))
+        })
+        .collect()
+}
+
 /// Designs equal to the bit.
 fn same_design(a: &[f64], b: &[f64]) -> bool {
     a.len() == b.len() && a.iter().zip(b).all(|(p, q)| p.to_bits() == q.to_bits())
@@ -124,6 +166,7 @@ impl Shooting {
             reference: Mutex::new(None),
             path_grid: path_grid(mission, f),
             surface_m: mission.env.earth.reference_radius(),
+            knot_start: Vec::new(),
             objective: f.objective,
             terminal: f.terminal.clone(),
             event: f.event.clone(),
@@ -132,6 +175,9 @@ impl Shooting {
             objective_scale: 1.0,
             settings: f.settings,
         };
+        if shooting.adaptive {
+            shooting.knot_start = knot_starts(&shooting.start);
+        }
         let x0 = shooting.initial();
         let does_not_fly =
             |e| ShootingError::Flight(format!("the starting design does not fly: {e}"));
@@ -165,6 +211,7 @@ impl Shooting {
         if for_limits {
             m.output_interval_s = None;
             m.path_grid = self.path_grid.clone();
+            m.split_at_kinks = self.adaptive;
         }
         Ok(m)
     }
@@ -254,6 +301,28 @@ impl Shooting {
         kept.last().cloned()
     }
 
+    /// Where on nominal `n`'s flight variables `changed` first change anything, if they are all
+    /// table values of one law ([`knot_starts`]): the law's phase and the time.
+    fn first_change(&self, n: &Nominal, changed: &[usize]) -> Option<(usize, f64)> {
+        let mut first: Option<(usize, f64)> = None;
+        for &i in changed {
+            let (phase, after) = (*self.knot_start.get(i)?)?;
+            if first.is_some_and(|(p, _)| p != phase) {
+                return None;
+            }
+            // The law's time counts from its phase's start.
+            let start = n
+                .recorded
+                .flight
+                .records
+                .iter()
+                .find(|r| r.phase == phase)?;
+            let t = start.point.t + after;
+            first = Some((phase, first.map_or(t, |(_, s)| s.min(t))));
+        }
+        first
+    }
+
     /// Whether a perturbation of variable `i` flies from launch on fixed steps, needing
     /// nothing of its base's flight.
     fn alone(&self, i: usize) -> bool {
@@ -295,6 +364,14 @@ impl Shooting {
             )));
         }
         let n = self.nominal(base)?;
+        if let Some((phase, t)) = self.first_change(&n, &changed) {
+            return Ok(Flown::Own(mission::fly_near_from(
+                &m,
+                &n.recorded,
+                phase,
+                t,
+            )));
+        }
         let phase = changed
             .iter()
             .map(|&i| self.start.variables[i].first_phase)

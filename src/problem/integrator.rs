@@ -44,6 +44,7 @@ impl IntegratorConfig {
             },
             max_steps: 5_000_000,
             event_time_tol_s: 1e-9,
+            first_step_s: None,
         };
         let settings = self.merge("integrator", &defaults)?;
         let max_time = positive("integrator.max_time_s", self.max_time_s.unwrap_or(1.0e7))?;
@@ -126,6 +127,7 @@ impl IntegratorConfig {
                 &k("event_tolerance_s"),
                 self.event_tolerance_s.unwrap_or(base.event_time_tol_s),
             )?,
+            first_step_s: None,
         })
     }
 }

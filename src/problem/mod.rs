@@ -219,6 +219,7 @@ impl ProblemConfig {
             max_time_s,
             output_interval_s,
             path_grid: None,
+            split_at_kinks: false,
         };
         Ok((mission, laws))
     }
