@@ -558,3 +558,37 @@ fn a_pitch_knot_perturbation_resumes_at_the_kink_before_it_as_if_flown_from_laun
         assert!(a.point.x.r_m != n.point.x.r_m || a.point.t != n.point.t);
     }
 }
+
+#[test]
+fn a_dormand_prince_run_resumed_from_its_checkpoint_ends_as_the_uninterrupted_one() {
+    // minotaur_v_mto_dp chooses its steps afresh at its first accepted point (the start's steps
+    // are 10 times too coarse there); a run stopped after 5 iterations and resumed from its
+    // checkpoint must fly on those steps again, and end bit for bit as one run does.
+    let p = load("minotaur_v_mto_dp.toml");
+    let f = p.formulation.clone().unwrap();
+    let dir = std::env::temp_dir().join(format!("ascent-dp-checkpoint-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let run = |f: &optimizer::formulation::Formulation, checkpoint: bool| {
+        let options = optimizer::Options {
+            checkpoint_dir: checkpoint.then_some(dir.as_path()),
+            ..Default::default()
+        };
+        optimizer::optimize(&p.mission, f, options).expect("optimizer runs")
+    };
+    let full = run(&f, false);
+    let mut short = f.clone();
+    short.settings.max_iterations = Some(5);
+    let part = run(&short, true);
+    assert_eq!(part.result.status, SqpStatus::IterationLimit);
+    let resumed = run(&f, true);
+    let _ = std::fs::remove_dir_all(&dir);
+    assert_eq!(
+        resumed.result.status, full.result.status,
+        "{}",
+        resumed.result.message
+    );
+    assert_eq!(resumed.result.iterations, full.result.iterations);
+    assert_eq!(resumed.result.evaluations, full.result.evaluations);
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    assert_eq!(bits(&resumed.design), bits(&full.design));
+}
