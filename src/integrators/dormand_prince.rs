@@ -237,8 +237,8 @@ pub(super) fn dopri<X: Vector, S: System<X>>(
     let mut h = match replay {
         Some(_) => 0.0,
         None => match run.first_step {
-            Some(h) => h.min(h_max),
-            None => initial_step(sys, t, &x, &k1, tol, h_max.min(stop - t)),
+            Some(h) if h > 0.0 => h.min(h_max),
+            _ => initial_step(sys, t, &x, &k1, tol, h_max.min(stop - t)),
         },
     };
     let mut next_point = 0;

@@ -226,7 +226,6 @@ impl<'m> Runner<'m> {
         });
     }
 
-    /// Apply phase `i`'s actions and settings at the current time.
     /// Keeps a resume point here (when recording): before phase `phase` starts, or at a kink
     /// inside it.
     fn keep_resume(&mut self, phase: usize, kink: bool) {
@@ -263,6 +262,7 @@ impl<'m> Runner<'m> {
         self.flight.phase_start_delta_v_m_s = nominal.phase_start_delta_v_m_s[..started].to_vec();
     }
 
+    /// Apply phase `i`'s actions and settings at the current time.
     pub(super) fn start_phase(&mut self, i: usize) {
         if i > 0 {
             self.keep_resume(i, false);
