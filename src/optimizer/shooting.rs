@@ -615,9 +615,17 @@ impl Nlp for Shooting {
         let _ = self.discretize(&self.unscale(y));
     }
 
-    /// The share of the newest nominal's flight from the phase variable `index` first changes.
+    /// The share of the newest nominal's flight from where variable `index` first changes it:
+    /// the knot before it for a table value resumed there, else its first phase's start.
     fn neighbour_cost(&self, index: usize) -> f64 {
-        let k = self.start.variables[index].first_phase;
-        self.newest().map_or(1.0, |n| n.recorded.share_from(k))
+        let Some(n) = self.newest() else {
+            return 1.0;
+        };
+        if let Some((_, t)) = self.first_change(&n, &[index]) {
+            let records = &n.recorded.flight.records;
+            let after = records.iter().filter(|r| r.point.t > t).count();
+            return after as f64 / records.len().max(1) as f64;
+        }
+        n.recorded.share_from(self.start.variables[index].first_phase)
     }
 }
