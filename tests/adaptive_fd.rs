@@ -193,7 +193,9 @@ fn the_dormand_prince_files_pose_the_same_problems_as_their_rk4_files() {
     assert_eq!(m, a.mission);
     let (mut fb, fa) = (b.formulation.unwrap(), a.formulation.unwrap());
     assert_eq!(fb.settings.path_sample_s, Some(0.5));
+    assert_eq!(fb.settings.fd_step, Some(3e-4));
     fb.settings.path_sample_s = None;
+    fb.settings.fd_step = fa.settings.fd_step;
     for c in &mut fb.path {
         assert_eq!(c.phases, Some(vec![0, 1, 2, 3]));
         c.phases = None;
