@@ -73,8 +73,7 @@ pub struct Plane {
 /// Where along the plane the vehicle is.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Geometry {
-    /// Geocentric latitude (rad), its sine and cosine.
-    pub lat: f64,
+    /// Sine and cosine of the geocentric latitude ([`Geometry::lat`]).
     pub sin_lat: f64,
     pub cos_lat: f64,
     /// Sine and cosine of the plane's local azimuth.
@@ -85,11 +84,15 @@ pub struct Geometry {
 }
 
 impl Geometry {
+    /// Geocentric latitude (rad), from its sine and cosine.
+    pub fn lat(&self) -> f64 {
+        self.sin_lat.atan2(self.cos_lat)
+    }
+
     /// At latitude `lat` with the azimuth's sine and cosine.
     fn at(lat: f64, sin_az: f64, cos_az: f64, cos_i: f64) -> Geometry {
         let (sin_lat, cos_lat) = lat.sin_cos();
         Geometry {
-            lat,
             sin_lat,
             cos_lat,
             sin_az,
@@ -140,9 +143,17 @@ impl Frame {
         }
         let (sl0, cl0, sa0, ca0) = (self.sin_lat0, self.cos_lat0, self.sin_az0, self.cos_az0);
         let (sn, cn) = nu.sin_cos();
-        // sin(lat) = z . u, u the launch radial direction turned by nu about the plane's normal.
+        // sin(lat) = z . u, u the launch radial direction turned by nu about the plane's normal;
+        // cos(lat) = |z x u|, u's part in the equator's plane (x through the launch meridian).
         let sin_lat = (sl0 * cn + cl0 * ca0 * sn).clamp(-1.0, 1.0);
-        let g = Geometry::at(sin_lat.asin(), sa0, ca0, self.launch.cos_i);
+        let (ux, uy) = (cn * cl0 - sn * sl0 * ca0, sn * sa0);
+        let g = Geometry {
+            sin_lat,
+            cos_lat: (ux * ux + uy * uy).sqrt().min(1.0),
+            sin_az: sa0,
+            cos_az: ca0,
+            cos_i: self.launch.cos_i,
+        };
         if g.cos_lat < 1e-12 {
             return g;
         }
@@ -588,7 +599,7 @@ mod tests {
     #[test]
     fn latitude_along_due_north_plane_is_nu() {
         let g = frame(0.0, 0.0).geometry(0.3);
-        assert!((g.lat - 0.3).abs() < 1e-15);
+        assert!((g.lat() - 0.3).abs() < 1e-15);
         assert!((g.cos_az - 1.0).abs() < 1e-12);
     }
 
@@ -622,7 +633,7 @@ mod tests {
                 ];
                 let east = [-u[1] / lat.cos(), u[0] / lat.cos(), 0.0];
                 let g = frame(lat0, az0).geometry(nu);
-                assert!((g.lat - lat).abs() < 1e-14);
+                assert!((g.lat() - lat).abs() < 1e-14);
                 assert!((g.cos_az - dot(t, north)).abs() < 1e-14);
                 assert!((g.sin_az - dot(t, east)).abs() < 1e-14);
             }

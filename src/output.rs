@@ -367,7 +367,7 @@ pub fn trajectory_csv(m: &Mission, flight: &Flight) -> Result<Vec<u8>, String> {
             Column::Phase => m.phases[rec.phase].name.clone(),
             Column::Downrange => number(*downrange),
             Column::GroundDownrange => number(ground_downrange_m(m, p)),
-            Column::Latitude => number(p.f.geometry.lat.to_degrees()),
+            Column::Latitude => number(p.f.geometry.lat().to_degrees()),
             Column::Point(q) => number(q.value(p, surface)),
         });
         w.write_record(row).map_err(|e| e.to_string())?;

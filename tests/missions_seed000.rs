@@ -165,7 +165,7 @@ fn v2_flight_matches_seed() {
     // 45 deg each degree of gamma moves (V sin gamma)^2 / 2g by about 3.5 %, and the earth's
     // rotation (275 m/s east at 54 N, direction unknown in the seed) moves the inertial orbit
     // too. The range still rejects a vertical shot (V2: 206 km, line 938) and a flat one.
-    let h_apo = bo.orbit().apoapsis_radius_m - m.env.earth.surface_radius(bo.f.geometry.lat);
+    let h_apo = bo.orbit().apoapsis_radius_m - m.env.earth.surface_radius(bo.f.geometry.lat());
     assert!(
         (0.6 * 93.45e3..1.4 * 93.45e3).contains(&h_apo),
         "burnout-orbit apogee altitude {} km",

@@ -626,6 +626,7 @@ impl Nlp for Shooting {
             let after = records.iter().filter(|r| r.point.t > t).count();
             return after as f64 / records.len().max(1) as f64;
         }
-        n.recorded.share_from(self.start.variables[index].first_phase)
+        n.recorded
+            .share_from(self.start.variables[index].first_phase)
     }
 }
