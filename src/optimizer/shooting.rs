@@ -356,6 +356,18 @@ impl Shooting {
             .filter(|&i| x[i].to_bits() != base[i].to_bits())
             .collect();
         let m = self.mission(x, true)?;
+        if self.adaptive && !changed.is_empty() && self.kept(base).is_none() {
+            // The base's nominal is not flown (yet: this is flown beside it): from launch on the
+            // reference's grid the perturbation is the flight resumed from it, to the bit.
+            let reference = self
+                .reference
+                .lock()
+                .unwrap_or_else(|e| e.into_inner())
+                .clone();
+            if let Some(r) = reference {
+                return Ok(Flown::Own(mission::fly_near(&m, &r.recorded, 0)));
+            }
+        }
         if !changed.is_empty() && changed.iter().all(|&i| self.alone(i)) {
             let rows = self.newest().map_or(0, |n| n.recorded.flight.records.len());
             return Ok(Flown::Own(mission::fly_sized(
@@ -602,8 +614,10 @@ impl Nlp for Shooting {
         self.adaptive
     }
 
+    /// On fixed steps, a first phase's variable (flown from launch); on adaptive steps any (flown
+    /// from launch on the reference's grid).
     fn perturbed_alone(&self, index: usize) -> bool {
-        self.alone(index)
+        self.adaptive || self.alone(index)
     }
 
     fn refresh(&self, y: &[f64]) -> bool {

@@ -188,6 +188,8 @@ impl Sqp {
     ) -> Result<Settled, Error> {
         let (eval, merit) = if problem.problem.as_ref().is_some_and(|p| p.refresh(x)) {
             self.discretized_at = Some(x.to_vec());
+            // Neighbours flown ahead on the old discretization no longer apply.
+            self.ahead.clear();
             match self.evaluate(problem, x)? {
                 Ok(e) => {
                     let merit = self.merit(&e);
