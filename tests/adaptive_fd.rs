@@ -356,7 +356,15 @@ fn optimize(m: &Mission, f: &optimizer::formulation::Formulation) -> Optimum {
 
 #[test]
 fn a_dormand_prince_optimization_is_bit_identical_with_one_and_two_threads() {
-    let p = load("orbit_raise_dp.toml");
+    // With two threads finite-difference neighbours are flown ahead, from launch on the grid;
+    // minotaur_v_mto_dp also chooses its grid afresh, which drops them.
+    for name in ["orbit_raise_dp.toml", "minotaur_v_mto_dp.toml"] {
+        same_with_one_and_two_threads(name);
+    }
+}
+
+fn same_with_one_and_two_threads(name: &str) {
+    let p = load(name);
     let f = p.formulation.as_ref().unwrap();
     let run = |threads: usize| {
         let pool = rayon::ThreadPoolBuilder::new()
