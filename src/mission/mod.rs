@@ -292,8 +292,9 @@ impl Recorded {
 }
 
 impl Mission {
-    /// Whether some integration of the mission controls its error (Dormand-Prince): its
-    /// perturbed flights then replay a nominal's steps ([`fly_near`]).
+    /// Whether some integration of the mission controls its error (Dormand-Prince): an
+    /// optimization's flights of it then step on one recorded grid ([`fly_replaying`],
+    /// [`fly_near`]).
     pub fn adaptive(&self) -> bool {
         std::iter::once(&self.integrator)
             .chain(self.phases.iter().filter_map(|p| p.integrator.as_ref()))

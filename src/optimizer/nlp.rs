@@ -21,12 +21,6 @@ pub trait Nlp: Sync {
         let _ = base;
         self.evaluate(x)
     }
-    /// Whether [`Nlp::evaluate`] chooses its discretization from the point (adaptive steps):
-    /// a line search then evaluates its trials as perturbations of the point it starts from,
-    /// and the point it accepts again on its own.
-    fn adaptive(&self) -> bool {
-        false
-    }
     /// Called at each point a line search accepts: a model whose discretization was chosen at
     /// an earlier point (adaptive steps, replayed) may choose it afresh at `x` if it has grown
     /// inaccurate there, and says so (the evaluations at `x` then change).
@@ -70,9 +64,6 @@ impl<T: Nlp + ?Sized> Nlp for &T {
     }
     fn evaluate_perturbed(&self, x: &[f64], base: &[f64]) -> Result<Evaluation, EvalError> {
         (**self).evaluate_perturbed(x, base)
-    }
-    fn adaptive(&self) -> bool {
-        (**self).adaptive()
     }
     fn refresh(&self, x: &[f64]) -> bool {
         (**self).refresh(x)

@@ -610,10 +610,6 @@ impl Nlp for Shooting {
         self.scaled(self.evaluate_physical_perturbed(&self.unscale(y), &self.unscale(base)))
     }
 
-    fn adaptive(&self) -> bool {
-        self.adaptive
-    }
-
     /// On fixed steps, a first phase's variable (flown from launch); on adaptive steps any (flown
     /// from launch on the reference's grid).
     fn perturbed_alone(&self, index: usize) -> bool {
