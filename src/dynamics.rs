@@ -373,7 +373,7 @@ impl<'a> Segment<'a> {
     /// steering law's ([`Steering::kinks_s`]) and the knots of the burning engines' thrust and
     /// Isp tables.
     pub fn breaks(&self, t0: f64, t1: f64) -> Vec<f64> {
-        let steering = self.steering_breaks(t0, t1);
+        let steering = self.steering.kinks_between(self.steering_start_s, t0, t1);
         let engines = self.engines.iter().flat_map(|b| {
             [&b.engine.thrust_vac_n, &b.engine.isp_vac_s]
                 .into_iter()
@@ -391,19 +391,6 @@ impl<'a> Segment<'a> {
         breaks.sort_by(f64::total_cmp);
         breaks.dedup();
         breaks
-    }
-
-    /// The steering law's kinks in time ([`Steering::kinks_s`]) in (t0, t1), increasing.
-    pub fn steering_breaks(&self, t0: f64, t1: f64) -> Vec<f64> {
-        let mut kinks: Vec<f64> = self
-            .steering
-            .kinks_s()
-            .into_iter()
-            .map(|k| self.steering_start_s + k)
-            .filter(|&t| t > t0 && t < t1)
-            .collect();
-        kinks.sort_by(f64::total_cmp);
-        kinks
     }
 
     /// The flight plane's frame.

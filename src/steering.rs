@@ -107,6 +107,19 @@ impl Steering {
 }
 
 impl Steering {
+    /// Its kinks ([`Steering::kinks_s`]) as times in (t0, t1), increasing, for a law started at
+    /// `start_s`.
+    pub fn kinks_between(&self, start_s: f64, t0: f64, t1: f64) -> Vec<f64> {
+        let mut kinks: Vec<f64> = self
+            .kinks_s()
+            .into_iter()
+            .map(|k| start_s + k)
+            .filter(|&t| t > t0 && t < t1)
+            .collect();
+        kinks.sort_by(f64::total_cmp);
+        kinks
+    }
+
     /// Elapsed times (s) where the pitch has a kink in time: the knots of a time-indexed table
     /// and the end of a pitch-over.
     pub fn kinks_s(&self) -> Vec<f64> {

@@ -248,10 +248,11 @@ pub(super) fn dopri<X: Vector, S: System<X>>(
         if steps == run.max_steps {
             return Err(IntegrationError::MaxSteps { t, x, steps });
         }
-        // A replay steps to the next grid point, or to a stop before it (the grid point is
-        // then skipped if within a sliver of the stop).
+        // Whether the step lands on the stop, and the grid point it ends on otherwise.
         let mut point = None;
         let lands = match &replay {
+            // A replay steps to the next grid point, or to a stop before it (the grid point is
+            // then skipped if within a sliver of the stop).
             Some(grid) => {
                 let sliver = SLIVER * t.abs().max(1.0);
                 while grid.point(next_point) <= t + sliver {
@@ -263,18 +264,14 @@ pub(super) fn dopri<X: Vector, S: System<X>>(
                 point = (!lands).then_some(p);
                 lands
             }
-            None => false,
+            // Hairer's rule: stretch by up to 1% to land on a stop rather than leave a sliver.
+            None => t + 1.01 * h >= stop && stop - t <= h_max,
         };
         if 0.1 * h <= t.abs() * f64::EPSILON {
             return Err(IntegrationError::StepSizeTooSmall { t, h, x });
         }
         // The size proposed for this step, before it is cut to a stop.
         let proposed = h;
-        // Hairer's rule: stretch by up to 1% to land on a stop rather than leave a sliver.
-        let lands = match replay {
-            Some(_) => lands,
-            None => t + 1.01 * h >= stop && stop - t <= h_max,
-        };
         if lands {
             h = stop - t;
         }

@@ -466,8 +466,11 @@ impl<'m> Runner<'m> {
             }
             // An adaptive integration ends at the next kink of the steering, to resume there.
             if m.split_at_kinks && matches!(self.s.settings.method, Method::DormandPrince { .. }) {
-                let steering_kinks = self.segment().steering_breaks(self.s.t, t_end);
-                if let Some(&kink) = steering_kinks.first() {
+                let kinks = self
+                    .s
+                    .steering
+                    .kinks_between(self.s.steering_start_s, self.s.t, t_end);
+                if let Some(&kink) = kinks.first() {
                     (t_end, end_kind) = (kink, EndKind::Kink);
                 }
             }

@@ -216,21 +216,15 @@ impl Shooting {
         Ok(m)
     }
 
-    /// Design `x` flown from launch as a nominal, kept (with its resume points and step sizes)
+    /// Design `x` flown from launch as a nominal, kept (with its resume points and step grids)
     /// for the perturbations of `x` that follow; the kept one if it is `x`.
     fn nominal(&self, x: &[f64]) -> Result<Arc<Nominal>, ShootingError> {
         if let Some(n) = self.kept(x) {
             return Ok(n);
         }
-        let rows = self.newest().map_or(0, |n| n.recorded.flight.records.len());
-        let rows = mission::expected_rows(rows);
+        let rows = self.rows();
         let m = self.mission(x, true)?;
-        let reference = self
-            .reference
-            .lock()
-            .unwrap_or_else(|e| e.into_inner())
-            .clone();
-        let recorded = match reference {
+        let recorded = match self.reference() {
             Some(r) => mission::fly_replaying(&m, &r.recorded, rows),
             None => mission::fly_recording(&m, rows),
         };
@@ -258,11 +252,10 @@ impl Shooting {
         {
             return Ok(());
         }
-        let rows = self.newest().map_or(0, |n| n.recorded.flight.records.len());
         let m = self.mission(x, true)?;
         let n = Arc::new(Nominal {
             design: x.to_vec(),
-            recorded: mission::fly_recording(&m, mission::expected_rows(rows)),
+            recorded: mission::fly_recording(&m, self.rows()),
         });
         check(&n.recorded.flight)?;
         *reference = Some(n);
@@ -293,6 +286,17 @@ impl Shooting {
             .rev()
             .find(|n| same_design(&n.design, x))
             .cloned()
+    }
+
+    /// The reference an adaptive mission's flights replay, once chosen.
+    fn reference(&self) -> Option<Arc<Nominal>> {
+        let reference = self.reference.lock().unwrap_or_else(|e| e.into_inner());
+        reference.clone()
+    }
+
+    /// Buffer rows for a flight: the newest nominal's records and a margin.
+    fn rows(&self) -> usize {
+        mission::expected_rows(self.newest().map_or(0, |n| n.recorded.flight.records.len()))
     }
 
     /// The nominal flown last.
@@ -359,21 +363,12 @@ impl Shooting {
         if self.adaptive && !changed.is_empty() && self.kept(base).is_none() {
             // The base's nominal is not flown (yet: this is flown beside it): from launch on the
             // reference's grid the perturbation is the flight resumed from it, to the bit.
-            let reference = self
-                .reference
-                .lock()
-                .unwrap_or_else(|e| e.into_inner())
-                .clone();
-            if let Some(r) = reference {
+            if let Some(r) = self.reference() {
                 return Ok(Flown::Own(mission::fly_near(&m, &r.recorded, 0)));
             }
         }
         if !changed.is_empty() && changed.iter().all(|&i| self.alone(i)) {
-            let rows = self.newest().map_or(0, |n| n.recorded.flight.records.len());
-            return Ok(Flown::Own(mission::fly_sized(
-                &m,
-                mission::expected_rows(rows),
-            )));
+            return Ok(Flown::Own(mission::fly_sized(&m, self.rows())));
         }
         let n = self.nominal(base)?;
         if let Some((phase, t)) = self.first_change(&n, &changed) {

@@ -99,7 +99,9 @@ impl Sqp {
                         }));
                     }
                     Settled::NotFlown(e) => {
-                        last_failure = Some(format!("at step {alpha:.3e}, on its own steps: {e}"));
+                        last_failure = Some(format!(
+                            "at step {alpha:.3e}, on the steps chosen afresh there: {e}"
+                        ));
                         alpha *= 0.5;
                         continue;
                     }
@@ -132,7 +134,8 @@ impl Sqp {
                             }))
                         }
                         Settled::NotFlown(e) => {
-                            last_failure = Some(format!("corrected, on its own steps: {e}"));
+                            last_failure =
+                                Some(format!("corrected, on the steps chosen afresh there: {e}"));
                         }
                         Settled::NoDerivatives(e) => {
                             if let Some(failure) = rejected.add(alpha, true, e) {
