@@ -3,7 +3,7 @@
 //! Nothing here knows of files: `problem::optimize` builds a [`Design`] from the `[optimize]`
 //! section, `optimizer::shooting` applies it.
 
-use crate::interp::Table1;
+use crate::interp::{Interp, Table1};
 use crate::mission::{self, Flight, Mission, Status, Trigger};
 use crate::steering::{Steering, TableVariable};
 use crate::vehicle::{Engine, ThrustCurve};
@@ -39,12 +39,12 @@ pub enum Law {
         variable: TableVariable,
         knots: Vec<f64>,
         pitch_deg: Vec<f64>,
-        cubic: bool,
+        interp: Interp,
     },
     AlphaTable {
         knots_s: Vec<f64>,
         alpha_deg: Vec<f64>,
-        cubic: bool,
+        interp: Interp,
     },
     LinearTangent {
         pitch0_deg: f64,
@@ -81,19 +81,19 @@ impl Law {
                 variable,
                 knots,
                 pitch_deg,
-                cubic,
+                interp,
             } => Steering::PitchTable {
                 variable: *variable,
                 table: Table1::new(knots.clone(), radians(pitch_deg))?,
-                cubic: *cubic,
+                interp: *interp,
             },
             Law::AlphaTable {
                 knots_s,
                 alpha_deg,
-                cubic,
+                interp,
             } => Steering::AlphaTable {
                 table: Table1::new(knots_s.clone(), radians(alpha_deg))?,
-                cubic: *cubic,
+                interp: *interp,
             },
             Law::LinearTangent {
                 pitch0_deg,

@@ -36,6 +36,16 @@ pub enum TableError {
     },
 }
 
+/// How a [`Table1`] is read between its breakpoints.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Interp {
+    Linear,
+    /// PCHIP ([`Table1::monotone_cubic`]).
+    MonotoneCubic,
+    /// One polynomial through every breakpoint ([`Table1::polynomial`]).
+    Polynomial,
+}
+
 /// 1-D table y(x) on strictly increasing breakpoints.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Table1 {
@@ -93,6 +103,34 @@ impl Table1 {
             y0 * (y1 / y0).powf(b.t)
         } else {
             lerp(y0, y1, b.t)
+        }
+    }
+
+    /// The polynomial through every breakpoint (Lagrange form), clamped outside the range.
+    pub fn polynomial(&self, x: f64) -> f64 {
+        let (xs, ys) = (&self.x, &self.y);
+        let last = xs.len() - 1;
+        if x <= xs[0] {
+            return ys[0];
+        }
+        if x >= xs[last] {
+            return ys[last];
+        }
+        // sum_j y_j prod_{m != j} (x - x_m) / (x_j - x_m) (Lagrange's interpolation formula).
+        (0..=last).fold(0.0, |sum, j| {
+            let l = (0..=last)
+                .filter(|&m| m != j)
+                .fold(1.0, |l, m| l * (x - xs[m]) / (xs[j] - xs[m]));
+            sum + l * ys[j]
+        })
+    }
+
+    /// The table read with `method`, the search starting from `hint`'s interval.
+    pub fn interpolate(&self, method: Interp, x: f64, hint: &Hint) -> f64 {
+        match method {
+            Interp::Linear => self.linear_near(x, hint),
+            Interp::MonotoneCubic => self.monotone_cubic_near(x, hint),
+            Interp::Polynomial => self.polynomial(x),
         }
     }
 
@@ -351,7 +389,23 @@ mod tests {
         for (&x, &y) in t.x().iter().zip(t.y()) {
             assert_eq!(t.linear(x), y);
             assert_eq!(t.monotone_cubic(x), y);
+            assert_eq!(t.polynomial(x), y);
         }
+    }
+
+    #[test]
+    fn the_polynomial_through_n_knots_is_any_polynomial_of_degree_n_minus_1() {
+        // p(x) = 2 - x + 0.5 x^2 - 0.25 x^3 through 4 unequally spaced knots is p itself.
+        let p = |x: f64| 2.0 - x + 0.5 * x * x - 0.25 * x * x * x;
+        let knots = [0.0, 0.7, 2.0, 3.0];
+        let t = table(&knots, &knots.map(p));
+        for x in [0.1, 0.35, 1.0, 1.9, 2.5, 2.99] {
+            assert_relative_eq!(t.polynomial(x), p(x), max_relative = 1e-14);
+        }
+        // Two knots: the line; one knot: the constant.
+        let line = table(&[1.0, 3.0], &[2.0, 6.0]);
+        assert_relative_eq!(line.polynomial(2.5), 5.0, max_relative = 1e-15);
+        assert_eq!(table(&[1.0], &[4.0]).polynomial(7.0), 4.0);
     }
 
     #[test]
@@ -364,7 +418,12 @@ mod tests {
     #[test]
     fn clamps_outside() {
         let t = table(&[0.0, 2.0, 3.0], &[1.0, 4.0, -1.0]);
-        for f in [Table1::linear, Table1::monotone_cubic, Table1::log_linear] {
+        for f in [
+            Table1::linear,
+            Table1::monotone_cubic,
+            Table1::log_linear,
+            Table1::polynomial,
+        ] {
             assert_eq!(f(&t, -10.0), 1.0);
             assert_eq!(f(&t, 1e9), -1.0);
             assert_eq!(f(&t, f64::NEG_INFINITY), 1.0);

@@ -1,6 +1,6 @@
 //! Steering laws: the thrust (pitch) angle above the local horizontal.
 
-use crate::interp::{Hint, Table1};
+use crate::interp::{Hint, Interp, Table1};
 use std::f64::consts::FRAC_PI_2;
 
 /// What a steering law may look at.
@@ -45,14 +45,14 @@ pub enum Steering {
     },
     /// Zero angle of attack: thrust along the air-relative velocity (vertical at rest).
     GravityTurn,
-    /// Pitch (rad) vs a variable, linear or monotone cubic.
+    /// Pitch (rad) vs a variable.
     PitchTable {
         variable: TableVariable,
         table: Table1,
-        cubic: bool,
+        interp: Interp,
     },
     /// Angle of attack (rad) vs elapsed time, added to the air-relative flight-path angle.
-    AlphaTable { table: Table1, cubic: bool },
+    AlphaTable { table: Table1, interp: Interp },
     /// tan(theta) = tan0 + rate t (linear-tangent law, Bryson & Ho sec. 2.7).
     LinearTangent { tan0: f64, rate_per_s: f64 },
     /// tan(theta) = (a + b t) / (c + d t) (bilinear-tangent law).
@@ -81,17 +81,17 @@ impl Steering {
             Steering::PitchTable {
                 variable,
                 table,
-                cubic,
+                interp,
             } => {
                 let v = match variable {
                     TableVariable::ElapsedTime => s.elapsed_s,
                     TableVariable::Altitude => s.altitude_m,
                     TableVariable::Speed => (s.vr_m_s * s.vr_m_s + s.vv_m_s * s.vv_m_s).sqrt(),
                 };
-                lookup(table, v, *cubic, hint)
+                table.interpolate(*interp, v, hint)
             }
-            Steering::AlphaTable { table, cubic } => {
-                s.air_flight_path_angle_rad + lookup(table, s.elapsed_s, *cubic, hint)
+            Steering::AlphaTable { table, interp } => {
+                s.air_flight_path_angle_rad + table.interpolate(*interp, s.elapsed_s, hint)
             }
             Steering::LinearTangent { tan0, rate_per_s } => {
                 (tan0 + rate_per_s * s.elapsed_s).atan()
@@ -121,7 +121,7 @@ impl Steering {
     }
 
     /// Elapsed times (s) where the pitch has a kink in time: the knots of a time-indexed table
-    /// and the end of a pitch-over.
+    /// (a polynomial's ends only) and the end of a pitch-over.
     pub fn kinks_s(&self) -> Vec<f64> {
         match self {
             Steering::PitchOver {
@@ -132,19 +132,17 @@ impl Steering {
             Steering::PitchTable {
                 variable: TableVariable::ElapsedTime,
                 table,
-                ..
+                interp,
             }
-            | Steering::AlphaTable { table, .. } => table.x().to_vec(),
+            | Steering::AlphaTable { table, interp } => match interp {
+                Interp::Polynomial => {
+                    let x = table.x();
+                    vec![x[0], x[x.len() - 1]]
+                }
+                _ => table.x().to_vec(),
+            },
             _ => Vec::new(),
         }
-    }
-}
-
-fn lookup(table: &Table1, x: f64, cubic: bool, hint: &Hint) -> f64 {
-    if cubic {
-        table.monotone_cubic_near(x, hint)
-    } else {
-        table.linear_near(x, hint)
     }
 }
 

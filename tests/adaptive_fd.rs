@@ -40,7 +40,7 @@ fn shipped() -> Vec<Problem> {
 }
 
 /// The shipped optimizations, by path in problems/.
-const OPTIMIZATIONS: [&str; 15] = [
+const OPTIMIZATIONS: [&str; 16] = [
     "delta_iii.toml",
     "delta_iii_dp.toml",
     "flat_earth_linear_tangent.toml",
@@ -52,6 +52,7 @@ const OPTIMIZATIONS: [&str; 15] = [
     "minotaur_v_mto_dp.toml",
     "orbit_raise.toml",
     "orbit_raise_dp.toml",
+    "orbit_raise_polynomial.toml",
     "two_stage_parking_orbit.toml",
     "templates/air_launch.toml",
     "templates/ground_launch.toml",
@@ -566,6 +567,32 @@ fn a_pitch_knot_perturbation_resumes_at_the_kink_before_it_as_if_flown_from_laun
         // And it did move the flight.
         let n = nominal.flight.last().unwrap();
         assert!(a.point.x.r_m != n.point.x.r_m || a.point.t != n.point.t);
+    }
+}
+
+#[test]
+fn a_polynomial_tables_perturbation_flies_its_whole_phase_as_if_flown_from_launch() {
+    // orbit_raise_polynomial: each pitch value moves the cubic over its whole burn, so a flight
+    // with one value moved is not resumed at the knot before it (as a linear table's is) but
+    // flown from its phase's start: the same bits as the flight from launch.
+    let p = load("orbit_raise_polynomial.toml");
+    let s = Shooting::new(&p.mission, p.formulation.as_ref().unwrap()).unwrap();
+    let y0 = s.scale(&s.initial());
+    let nominal = s.evaluate(&y0).unwrap();
+    let bits = |e: &Evaluation| {
+        std::iter::once(e.objective)
+            .chain(e.eq.iter().copied())
+            .map(f64::to_bits)
+            .collect::<Vec<_>>()
+    };
+    // Variables 3 to 10: burn 1's and burn 2's 4 knots.
+    for k in 3..11 {
+        let mut y = y0.clone();
+        y[k] += 1e-3;
+        let resumed = s.evaluate_perturbed(&y, &y0).unwrap();
+        let launched = s.evaluate(&y).unwrap();
+        assert_eq!(bits(&resumed), bits(&launched), "variable {k}");
+        assert_ne!(bits(&resumed), bits(&nominal), "variable {k} moved nothing");
     }
 }
 

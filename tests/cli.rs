@@ -375,6 +375,29 @@ fn unsorted_tables() {
 }
 
 #[test]
+fn a_polynomial_through_too_many_knots_is_refused() {
+    // Nine knots: the polynomial through them would oscillate between them (Runge).
+    let nine = "steering = { law = \"pitch_table\", interpolation = \"polynomial\", \
+                time_s = [0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0], pitch_deg = [-90.0, -90.0, \
+                -90.0, -90.0, -90.0, -90.0, -90.0, -90.0, -90.0] }";
+    let t = edit(
+        &extended(),
+        "steering = { law = \"pitch_table\", time_s = [0.0, 10.0, 30.0], pitch_deg = [-90.0, -90.0, -90.0] }",
+        nine,
+    );
+    refused(&t, Some("phases[0].steering.interpolation"), "polynomial");
+    // Three knots fly.
+    let three = edit(
+        &extended(),
+        "law = \"pitch_table\",",
+        "law = \"pitch_table\", interpolation = \"polynomial\",",
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let run = simulate(&write_problem(dir.path(), &three), &dir.path().join("out"));
+    assert_eq!(run.code, Some(0), "{}", run.stderr);
+}
+
+#[test]
 fn ragged_tables() {
     let t = edit(
         &extended(),

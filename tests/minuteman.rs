@@ -12,7 +12,7 @@
 mod misspin;
 
 use ascent::atmosphere::us1976;
-use ascent::interp::Table1;
+use ascent::interp::{Interp, Table1};
 use ascent::mission::{fly, Flight, Status};
 use ascent::problem::{load, parse, Problem};
 use ascent::steering::Steering;
@@ -77,7 +77,11 @@ fn compare(label: &str, got: &[f64; 7], want: &[f64; 7]) -> f64 {
 fn alpha_table(p: &Problem, phase: &str) -> (f64, Table1) {
     let i = p.mission.phases.iter().position(|ph| ph.name == phase);
     let ph = &p.mission.phases[i.unwrap_or_else(|| panic!("no phase {phase}"))];
-    let Some(Steering::AlphaTable { table, cubic: true }) = &ph.steering else {
+    let Some(Steering::AlphaTable {
+        table,
+        interp: Interp::MonotoneCubic,
+    }) = &ph.steering
+    else {
         panic!("phase {phase} should fly a cubic alpha table");
     };
     let t0 = match phase {
@@ -304,7 +308,7 @@ fn steer_as(p: &mut Problem, run: &misspin::Run) {
         let i = p.mission.phases.iter().position(|ph| ph.name == phase);
         p.mission.phases[i.unwrap()].steering = Some(Steering::AlphaTable {
             table: Table1::new(table.x().to_vec(), alpha).unwrap(),
-            cubic: true,
+            interp: Interp::MonotoneCubic,
         });
     }
 }

@@ -24,8 +24,14 @@ fn vu_m_s() -> f64 {
 }
 
 fn shipped() -> problem::Problem {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/orbit_raise.toml");
-    problem::load(&path).expect("problems/orbit_raise.toml loads")
+    load("orbit_raise.toml")
+}
+
+fn load(name: &str) -> problem::Problem {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("problems")
+        .join(name);
+    problem::load(&path).unwrap_or_else(|e| panic!("problems/{name} loads: {e}"))
 }
 
 fn constant(c: &ThrustCurve) -> f64 {
@@ -72,7 +78,26 @@ fn the_file_poses_the_canonical_problem() {
 
 #[test]
 fn optimum_circularizes_at_3_du_with_dymos_delta_v() {
-    let p = shipped();
+    assert_dymos_optimum(&shipped());
+}
+
+#[test]
+fn a_cubic_pitch_per_burn_reaches_the_knot_tables_optimum() {
+    // orbit_raise_polynomial: 11 variables (each burn's pitch the cubic through 4 knots) against
+    // orbit_raise_dp's 45 (21 linear knots a burn), both on Dormand-Prince. The optimal pitch is
+    // smooth: the knot tables of 6 to 41 knots agree to 1e-7 of the propellant (see above), and
+    // the cubic comes as close (2.3 mg, 1e-8, when written).
+    let cubic = assert_dymos_optimum(&load("orbit_raise_polynomial.toml"));
+    let knots = assert_dymos_optimum(&load("orbit_raise_dp.toml"));
+    assert!(
+        (cubic - knots).abs() <= 1e-7 * knots,
+        "propellant {cubic} kg with cubics, {knots} kg with 21 knots a burn"
+    );
+}
+
+/// Optimizes `p` and checks the optimum against Dymos' and the Hohmann transfer; the propellant
+/// used (kg).
+fn assert_dymos_optimum(p: &problem::Problem) -> f64 {
     let formulation = p.formulation.as_ref().expect("[optimize]");
     let opt = optimizer::optimize(&p.mission, formulation, optimizer::Options::default())
         .expect("optimizer runs");
@@ -102,7 +127,7 @@ fn optimum_circularizes_at_3_du_with_dymos_delta_v() {
 
     // Delta-v from the masses, dV = c ln(m0 / mf), in DU/TU.
     let m0 = opt.flight.records[0].point.x.mass_kg;
-    let dv = exhaust_velocity_m_s(&p) * (m0 / end.mass_kg).ln() / vu_m_s();
+    let dv = exhaust_velocity_m_s(p) * (m0 / end.mass_kg).ln() / vu_m_s();
 
     // Against Dymos. Dymos' own test accepts +-0.2 % of 0.3995; the number is quoted to four
     // figures, so the exact optimum lies within +-0.00005 of it, and our errors are far smaller:
@@ -135,4 +160,5 @@ fn optimum_circularizes_at_3_du_with_dymos_delta_v() {
     // Burn, coast, burn: the motor is cut off, re-ignited near apogee and cut off at the end.
     let names: Vec<&str> = opt.flight.events.iter().map(|e| e.name.as_str()).collect();
     assert_eq!(names, ["burn1", "coast", "burn2", "end"], "{names:?}");
+    m0 - end.mass_kg
 }

@@ -8,6 +8,7 @@ use super::formulation::{
 };
 use super::nlp::{EvalError, Evaluation, Nlp};
 use crate::design::{Law, Settled, Start, Target};
+use crate::interp::Interp;
 use crate::mission::{self, Flight, Mission, PathGrid, Status};
 use crate::steering::TableVariable;
 use std::sync::{Arc, Mutex};
@@ -92,7 +93,8 @@ fn ks_max(samples: &[(f64, f64)], rho: f64) -> f64 {
 
 /// Per variable: for a value of a time-indexed table whose knots are not designed, the law's
 /// phase and the knot before which the value changes nothing (the one before it, two before for
-/// a monotone cubic, whose slopes reach one knot further).
+/// a monotone cubic, whose slopes reach one knot further; a polynomial's every value reaches the
+/// whole table).
 fn knot_starts(start: &Start) -> Vec<Option<(usize, f64)>> {
     let knots_designed = |law: usize| {
         start.variables.iter().any(|v| {
@@ -107,20 +109,29 @@ fn knot_starts(start: &Start) -> Vec<Option<(usize, f64)>> {
                 return None;
             };
             let designed = &start.laws[law];
-            let (knots, cubic) = match (&designed.law, key) {
+            let (knots, interp) = match (&designed.law, key) {
                 (
                     Law::PitchTable {
                         variable: TableVariable::ElapsedTime,
                         knots,
-                        cubic,
+                        interp,
                         ..
                     },
                     "pitch_deg",
-                ) => (knots, *cubic),
-                (Law::AlphaTable { knots_s, cubic, .. }, "alpha_deg") => (knots_s, *cubic),
+                ) => (knots, *interp),
+                (
+                    Law::AlphaTable {
+                        knots_s, interp, ..
+                    },
+                    "alpha_deg",
+                ) => (knots_s, *interp),
                 _ => return None,
             };
-            let reach = if cubic { 2 } else { 1 };
+            let reach = match interp {
+                Interp::Linear => 1,
+                Interp::MonotoneCubic => 2,
+                Interp::Polynomial => return None,
+            };
             let before = index.checked_sub(reach).filter(|_| !knots_designed(law))?;
             Some((designed.phase, knots[before]))
         })

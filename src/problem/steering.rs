@@ -2,6 +2,7 @@
 
 use super::checks::{finite, invalid, positive, table, Invalid};
 use crate::design::{Law, PitchRate};
+use crate::interp::Interp;
 use crate::steering::{Steering, TableVariable};
 use serde::Deserialize;
 
@@ -10,7 +11,33 @@ use serde::Deserialize;
 pub enum Interpolation {
     #[default]
     Linear,
+    /// Monotone piecewise cubic (PCHIP).
     Cubic,
+    /// One polynomial through every knot, of degree one less than their number.
+    Polynomial,
+}
+
+/// More knots than this make the polynomial through them oscillate between them (Runge).
+pub const MAX_POLYNOMIAL_KNOTS: usize = 8;
+
+impl Interpolation {
+    /// The reading of the table it names, checked against the table's knots at `key`.
+    fn interp(self, key: &str, knots: usize) -> Result<Interp, Invalid> {
+        Ok(match self {
+            Interpolation::Linear => Interp::Linear,
+            Interpolation::Cubic => Interp::MonotoneCubic,
+            Interpolation::Polynomial if knots > MAX_POLYNOMIAL_KNOTS => {
+                return Err(invalid(
+                    key,
+                    format!(
+                        "a polynomial through {knots} knots oscillates between them; use at most \
+                         {MAX_POLYNOMIAL_KNOTS}, or `linear` or `cubic` interpolation"
+                    ),
+                ))
+            }
+            Interpolation::Polynomial => Interp::Polynomial,
+        })
+    }
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -126,7 +153,7 @@ impl SteeringConfig {
                         "pitch_table needs exactly one of time_s, altitude_m, speed_m_s",
                     ));
                 };
-                let cubic = *interpolation == Interpolation::Cubic;
+                let interp = interpolation.interp(&k("interpolation"), x.len())?;
                 let Some(pitch_deg) = pitch_deg else {
                     if designed("pitch_deg") && variable == TableVariable::ElapsedTime {
                         table(&k(name), &k(name), x, x)?;
@@ -136,7 +163,7 @@ impl SteeringConfig {
                                 variable,
                                 knots: x.clone(),
                                 pitch_deg: Vec::new(),
-                                cubic,
+                                interp,
                             }),
                             values_left_out: true,
                         });
@@ -152,7 +179,7 @@ impl SteeringConfig {
                     variable,
                     knots: x.clone(),
                     pitch_deg: pitch_deg.clone(),
-                    cubic,
+                    interp,
                 }
             }
             SteeringConfig::AlphaTable {
@@ -160,7 +187,7 @@ impl SteeringConfig {
                 alpha_deg,
                 interpolation,
             } => {
-                let cubic = *interpolation == Interpolation::Cubic;
+                let interp = interpolation.interp(&k("interpolation"), time_s.len())?;
                 let Some(alpha_deg) = alpha_deg else {
                     if designed("alpha_deg") {
                         table(&k("time_s"), &k("time_s"), time_s, time_s)?;
@@ -169,7 +196,7 @@ impl SteeringConfig {
                             law: Some(Law::AlphaTable {
                                 knots_s: time_s.clone(),
                                 alpha_deg: Vec::new(),
-                                cubic,
+                                interp,
                             }),
                             values_left_out: true,
                         });
@@ -184,7 +211,7 @@ impl SteeringConfig {
                 Law::AlphaTable {
                     knots_s: time_s.clone(),
                     alpha_deg: alpha_deg.clone(),
-                    cubic,
+                    interp,
                 }
             }
             SteeringConfig::LinearTangent {
