@@ -18,7 +18,7 @@ pub enum Interpolation {
 }
 
 /// More knots than this make the polynomial through them oscillate between them (Runge).
-pub const MAX_POLYNOMIAL_KNOTS: usize = 8;
+const MAX_POLYNOMIAL_KNOTS: usize = 8;
 
 impl Interpolation {
     /// The reading of the table it names, checked against the table's knots at `key`.
