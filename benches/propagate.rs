@@ -50,6 +50,7 @@ fn bench_fly(c: &mut Criterion) {
         .measurement_time(Duration::from_secs(5));
     for name in [
         "minotaur_v_mto.toml",
+        "minotaur_v_mto_dp.toml",
         "delta_iii.toml",
         "delta_iii_dp.toml",
         "v2.toml",
