@@ -181,8 +181,8 @@ fn the_dormand_prince_files_pose_the_same_problems_as_their_rk4_files() {
         assert_eq!(m, a.mission, "{dp}");
         assert_eq!(b.formulation, a.formulation, "{dp}");
     }
-    // The Minotaur file also drops its phases' fixed steps, and samples its path limits every
-    // 0.5 s through the stage 2 burn only.
+    // The Minotaur file also drops its phases' fixed steps, samples its path limits every 0.5 s
+    // through the stage 2 burn only, and takes forward differences.
     let (a, b) = (load("minotaur_v_mto.toml"), load("minotaur_v_mto_dp.toml"));
     let mut m = b.mission.clone();
     m.name = a.mission.name.clone();
@@ -194,9 +194,11 @@ fn the_dormand_prince_files_pose_the_same_problems_as_their_rk4_files() {
     assert_eq!(m, a.mission);
     let (mut fb, fa) = (b.formulation.unwrap(), a.formulation.unwrap());
     assert_eq!(fb.settings.path_sample_s, Some(0.5));
-    assert_eq!(fb.settings.fd_step, Some(3e-4));
+    assert_eq!(fb.settings.fd_step, Some(3e-5));
+    assert_eq!(fb.settings.finite_difference, FdKind::Forward);
     fb.settings.path_sample_s = None;
     fb.settings.fd_step = fa.settings.fd_step;
+    fb.settings.finite_difference = fa.settings.finite_difference;
     for c in &mut fb.path {
         assert_eq!(c.phases, Some(vec![0, 1, 2, 3]));
         c.phases = None;
