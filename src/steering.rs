@@ -137,7 +137,9 @@ impl Steering {
             | Steering::AlphaTable { table, interp } => match interp {
                 Interp::Polynomial => {
                     let x = table.x();
-                    vec![x[0], x[x.len() - 1]]
+                    let mut ends = vec![x[0], x[x.len() - 1]];
+                    ends.dedup();
+                    ends
                 }
                 _ => table.x().to_vec(),
             },
@@ -215,5 +217,19 @@ mod tests {
                     < 1e-14
             );
         }
+    }
+
+    #[test]
+    fn a_polynomial_tables_kinks_are_its_ends() {
+        let table = |x: &[f64]| Table1::new(x.to_vec(), vec![0.0; x.len()]).unwrap();
+        let law = |x: &[f64], interp| Steering::PitchTable {
+            variable: TableVariable::ElapsedTime,
+            table: table(x),
+            interp,
+        };
+        let x = [0.0, 10.0, 30.0, 60.0];
+        assert_eq!(law(&x, Interp::Linear).kinks_s(), x.to_vec());
+        assert_eq!(law(&x, Interp::Polynomial).kinks_s(), vec![0.0, 60.0]);
+        assert_eq!(law(&[5.0], Interp::Polynomial).kinks_s(), vec![5.0]);
     }
 }
