@@ -65,6 +65,31 @@ fn bench_fly(c: &mut Criterion) {
     group.finish();
 }
 
+/// One flight as an optimization on Dormand-Prince flies it: the starting design from launch on
+/// the grid error control chose there, every step recorded (`mission::fly_replaying`).
+fn bench_fly_replayed(c: &mut Criterion) {
+    let mut group = c.benchmark_group("fly_replayed");
+    group
+        .sample_size(10)
+        .warm_up_time(Duration::from_secs(1))
+        .measurement_time(Duration::from_secs(5));
+    for name in [
+        "minotaur_v_mto_dp.toml",
+        "delta_iii_dp.toml",
+        "orbit_raise_dp.toml",
+    ] {
+        let p = load(name);
+        let s = Shooting::new(&p.mission, p.formulation.as_ref().expect("[optimize]"))
+            .expect("the start flies");
+        let m = s.mission(&s.initial(), true).expect("the start's mission");
+        let grid = mission::fly_recording(&m, 0);
+        group.bench_function(name, |b| {
+            b.iter(|| black_box(mission::fly_replaying(black_box(&m), &grid, 0)))
+        });
+    }
+    group.finish();
+}
+
 /// The Minotaur stage 1 right-hand side (US 1976 air, Mach table, thrust with back-pressure,
 /// gravity turn) at every integrator step of the first 60 s of the flight.
 fn bench_rhs(c: &mut Criterion) {
@@ -185,6 +210,7 @@ fn bench_optimize(c: &mut Criterion) {
 criterion_group!(
     benches,
     bench_fly,
+    bench_fly_replayed,
     bench_rhs,
     bench_gradient,
     bench_optimize
