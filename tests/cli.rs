@@ -697,6 +697,21 @@ fn a_wrong_type_inside_a_tagged_table_names_its_key() {
 }
 
 #[test]
+fn a_list_inside_a_tagged_tables_list_of_numbers_names_its_element() {
+    // serde places it at another key of the steering table; the message names the element.
+    let text = edit(
+        &extended(),
+        "time_s = [0.0, 10.0, 30.0]",
+        "time_s = [0.0, [], 30.0]",
+    );
+    refused(
+        &text,
+        Some("phases[0].steering.time_s[1]"),
+        "time_s = [0.0, [], 30.0]",
+    );
+}
+
+#[test]
 fn a_file_that_is_not_utf8_is_placed_at_its_first_bad_byte() {
     let tmp = tempfile::tempdir().unwrap();
     let problem = tmp.path().join("problem.toml");

@@ -193,7 +193,11 @@ pub(crate) fn deserialize_error(source: &str, file: &str, e: &toml::de::Error) -
         .strip_prefix("invalid type: ")
         .and_then(|m| m.split(", expected").next())
     {
-        if let Some(child) = child_of_type(source, &key, found) {
+        // serde may place it at a sibling key of the tagged table: then search the table.
+        let parent = key.rfind(['.', '[']).map(|i| key[..i].to_string());
+        let child = child_of_type(source, &key, found)
+            .or_else(|| parent.and_then(|p| child_of_type(source, &p, found)));
+        if let Some(child) = child {
             key = child;
             span = span_of(source, &key).unwrap_or(span);
         }
@@ -202,11 +206,12 @@ pub(crate) fn deserialize_error(source: &str, file: &str, e: &toml::de::Error) -
 }
 
 /// The first key inside the table at `key` (or inside its lists) whose value serde would
-/// describe as `found` (`string "text"`, `boolean `true``, `integer `3``, `sequence`, `map`).
+/// describe as `found` (`string "text"`, `boolean `true``, `integer `3``, `sequence`, `map`):
+/// first among the lists' elements (a list inside a list of numbers), then among the values.
 fn child_of_type(source: &str, key: &str, found: &str) -> Option<String> {
     let root: toml::Value = toml::from_str(source).ok()?;
     let table = KeyPath::parse(key)?.lookup(&root)?;
-    fn search(v: &toml::Value, path: String, found: &str) -> Option<String> {
+    fn search(v: &toml::Value, path: String, found: &str, elements_only: bool) -> Option<String> {
         let hit = match v {
             toml::Value::String(s) => found == format!("string {s:?}"),
             toml::Value::Boolean(b) => found == format!("boolean `{b}`"),
@@ -215,22 +220,24 @@ fn child_of_type(source: &str, key: &str, found: &str) -> Option<String> {
             toml::Value::Table(_) => found == "map",
             _ => false,
         };
-        if hit {
+        if hit && !elements_only {
             return Some(path);
         }
         match v {
             toml::Value::Array(a) => a
                 .iter()
                 .enumerate()
-                .find_map(|(i, e)| search(e, format!("{path}[{i}]"), found)),
+                .find_map(|(i, e)| search(e, format!("{path}[{i}]"), found, false)),
             _ => None,
         }
     }
     let toml::Value::Table(t) = table else {
         return None;
     };
-    t.iter()
-        .find_map(|(k, v)| search(v, format!("{key}.{k}"), found))
+    [true, false].into_iter().find_map(|elements_only| {
+        t.iter()
+            .find_map(|(k, v)| search(v, format!("{key}.{k}"), found, elements_only))
+    })
 }
 
 /// A file that is not UTF-8 text, placed at its first bad byte.
