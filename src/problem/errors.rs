@@ -193,8 +193,11 @@ pub(crate) fn deserialize_error(source: &str, file: &str, e: &toml::de::Error) -
         .strip_prefix("invalid type: ")
         .and_then(|m| m.split(", expected").next())
     {
-        // serde may place it at a sibling key of the tagged table: then search the table.
-        let parent = key.rfind(['.', '[']).map(|i| key[..i].to_string());
+        // serde may place it at another key of the tagged table: then search that table.
+        let parent = key
+            .rfind(['.', '['])
+            .map(|i| key[..i].to_string())
+            .filter(|p| is_tagged(source, p));
         let child = child_of_type(source, &key, found)
             .or_else(|| parent.and_then(|p| child_of_type(source, &p, found)));
         if let Some(child) = child {
@@ -238,6 +241,20 @@ fn child_of_type(source: &str, key: &str, found: &str) -> Option<String> {
         t.iter()
             .find_map(|(k, v)| search(v, format!("{key}.{k}"), found, elements_only))
     })
+}
+
+/// Whether the table at `key` is one a tag chooses (it has a `law` or `kind` key).
+fn is_tagged(source: &str, key: &str) -> bool {
+    let Ok(root) = toml::from_str::<toml::Value>(source) else {
+        return false;
+    };
+    KeyPath::parse(key)
+        .and_then(|k| k.lookup(&root).cloned())
+        .and_then(|t| {
+            t.as_table()
+                .map(|t| t.contains_key("law") || t.contains_key("kind"))
+        })
+        .unwrap_or(false)
 }
 
 /// A file that is not UTF-8 text, placed at its first bad byte.
