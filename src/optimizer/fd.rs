@@ -16,7 +16,7 @@ use std::sync::Mutex;
 use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 
-use super::nlp::{evaluate_perturbed_checked, EvalError, Evaluation, Nlp};
+use super::nlp::{evaluate_perturbed_checked, same_point, EvalError, Evaluation, Nlp};
 
 /// Difference formula.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -305,14 +305,7 @@ pub struct Neighbour {
 
 impl Neighbour {
     fn is(&self, x: &[f64], index: usize, value: f64) -> bool {
-        self.index == index
-            && self.value.to_bits() == value.to_bits()
-            && self.x.len() == x.len()
-            && self
-                .x
-                .iter()
-                .zip(x)
-                .all(|(a, b)| a.to_bits() == b.to_bits())
+        self.index == index && self.value.to_bits() == value.to_bits() && same_point(&self.x, x)
     }
 }
 

@@ -79,6 +79,11 @@ impl<T: Nlp + ?Sized> Nlp for &T {
     }
 }
 
+/// Points equal to the bit.
+pub fn same_point(a: &[f64], b: &[f64]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(p, q)| p.to_bits() == q.to_bits())
+}
+
 /// Objective and constraint values at one point.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Evaluation {

@@ -6,7 +6,7 @@ use super::formulation::{
     Bound, EventConstraint, Formulation, Objective, ObjectiveTarget, PathConstraint, PathKind,
     Settings, TerminalConstraint, DEFAULT_PATH_SAMPLE_S,
 };
-use super::nlp::{EvalError, Evaluation, Nlp};
+use super::nlp::{same_point, EvalError, Evaluation, Nlp};
 use crate::design::{Law, Settled, Start, Target};
 use crate::interp::Interp;
 use crate::mission::{self, Flight, Mission, PathGrid, Status};
@@ -138,11 +138,6 @@ fn knot_starts(start: &Start) -> Vec<Option<(usize, f64)>> {
         .collect()
 }
 
-/// Designs equal to the bit.
-fn same_design(a: &[f64], b: &[f64]) -> bool {
-    a.len() == b.len() && a.iter().zip(b).all(|(p, q)| p.to_bits() == q.to_bits())
-}
-
 /// The path limits' sampling grid, if they are not sampled at every step: with
 /// `path_sample_s`, or on adaptive steps (which move from one design to the next).
 fn path_grid(mission: &Mission, f: &Formulation) -> Option<PathGrid> {
@@ -257,10 +252,7 @@ impl Shooting {
     /// are `x`'s already.
     fn discretize(&self, x: &[f64]) -> Result<(), ShootingError> {
         let mut reference = self.reference.lock().unwrap_or_else(|e| e.into_inner());
-        if reference
-            .as_ref()
-            .is_some_and(|r| same_design(&r.design, x))
-        {
+        if reference.as_ref().is_some_and(|r| same_point(&r.design, x)) {
             return Ok(());
         }
         let m = self.mission(x, true)?;
@@ -295,7 +287,7 @@ impl Shooting {
         let kept = self.nominals.lock().unwrap_or_else(|e| e.into_inner());
         kept.iter()
             .rev()
-            .find(|n| same_design(&n.design, x))
+            .find(|n| same_point(&n.design, x))
             .cloned()
     }
 
@@ -370,15 +362,18 @@ impl Shooting {
         let changed: Vec<usize> = (0..x.len())
             .filter(|&i| x[i].to_bits() != base[i].to_bits())
             .collect();
+        if changed.is_empty() {
+            return Ok(Flown::Nominal(self.nominal(base)?));
+        }
         let m = self.mission(x, true)?;
-        if self.adaptive && !changed.is_empty() && self.kept(base).is_none() {
+        if self.adaptive && self.kept(base).is_none() {
             // The base's nominal is not flown (yet: this is flown beside it): from launch on the
             // reference's grid the perturbation is the flight resumed from it, to the bit.
             if let Some(r) = self.reference() {
                 return Ok(Flown::Own(mission::fly_near(&m, &r.recorded, 0)));
             }
         }
-        if !changed.is_empty() && changed.iter().all(|&i| self.alone(i)) {
+        if changed.iter().all(|&i| self.alone(i)) {
             return Ok(Flown::Own(mission::fly_sized(&m, self.rows())));
         }
         let n = self.nominal(base)?;
@@ -393,11 +388,9 @@ impl Shooting {
         let phase = changed
             .iter()
             .map(|&i| self.start.variables[i].first_phase)
-            .min();
-        Ok(match phase {
-            Some(k) => Flown::Own(mission::fly_near(&m, &n.recorded, k)),
-            None => Flown::Nominal(n),
-        })
+            .min()
+            .expect("a variable changed");
+        Ok(Flown::Own(mission::fly_near(&m, &n.recorded, phase)))
     }
 
     /// Unscaled objective value, equality and inequality constraints (scaled to order one).

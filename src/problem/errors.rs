@@ -193,13 +193,19 @@ pub(crate) fn deserialize_error(source: &str, file: &str, e: &toml::de::Error) -
         .strip_prefix("invalid type: ")
         .and_then(|m| m.split(", expected").next())
     {
+        let root: Option<toml::Value> = toml::from_str(source).ok();
+        let table_at = |k: &str| {
+            let v = KeyPath::parse(k)?.lookup(root.as_ref()?)?;
+            v.as_table().map(|t| (k.to_string(), t))
+        };
         // serde may place it at another key of the tagged table: then search that table.
-        let parent = key
-            .rfind(['.', '['])
-            .map(|i| key[..i].to_string())
-            .filter(|p| is_tagged(source, p));
-        let child = child_of_type(source, &key, found)
-            .or_else(|| parent.and_then(|p| child_of_type(source, &p, found)));
+        let parent = key.rfind(['.', '[']).map(|i| &key[..i]);
+        let tagged = parent
+            .and_then(table_at)
+            .filter(|(_, t)| t.contains_key("law") || t.contains_key("kind"));
+        let child = table_at(&key)
+            .and_then(|(k, t)| child_of_type(&k, t, found))
+            .or_else(|| tagged.and_then(|(k, t)| child_of_type(&k, t, found)));
         if let Some(child) = child {
             key = child;
             span = span_of(source, &key).unwrap_or(span);
@@ -208,12 +214,10 @@ pub(crate) fn deserialize_error(source: &str, file: &str, e: &toml::de::Error) -
     located(source, file, Some(span), Some(key), message)
 }
 
-/// The first key inside the table at `key` (or inside its lists) whose value serde would
+/// The first key inside `table` (at `key`), or inside its lists, whose value serde would
 /// describe as `found` (`string "text"`, `boolean `true``, `integer `3``, `sequence`, `map`):
 /// first among the lists' elements (a list inside a list of numbers), then among the values.
-fn child_of_type(source: &str, key: &str, found: &str) -> Option<String> {
-    let root: toml::Value = toml::from_str(source).ok()?;
-    let table = KeyPath::parse(key)?.lookup(&root)?;
+fn child_of_type(key: &str, table: &toml::Table, found: &str) -> Option<String> {
     fn search(v: &toml::Value, path: String, found: &str, elements_only: bool) -> Option<String> {
         let hit = match v {
             toml::Value::String(s) => found == format!("string {s:?}"),
@@ -234,27 +238,11 @@ fn child_of_type(source: &str, key: &str, found: &str) -> Option<String> {
             _ => None,
         }
     }
-    let toml::Value::Table(t) = table else {
-        return None;
-    };
     [true, false].into_iter().find_map(|elements_only| {
-        t.iter()
+        table
+            .iter()
             .find_map(|(k, v)| search(v, format!("{key}.{k}"), found, elements_only))
     })
-}
-
-/// Whether the table at `key` is one a tag chooses (it has a `law` or `kind` key).
-fn is_tagged(source: &str, key: &str) -> bool {
-    let Ok(root) = toml::from_str::<toml::Value>(source) else {
-        return false;
-    };
-    KeyPath::parse(key)
-        .and_then(|k| k.lookup(&root).cloned())
-        .and_then(|t| {
-            t.as_table()
-                .map(|t| t.contains_key("law") || t.contains_key("kind"))
-        })
-        .unwrap_or(false)
 }
 
 /// A file that is not UTF-8 text, placed at its first bad byte.
