@@ -351,6 +351,22 @@ fn optimization(o: &mut String, opt: &Value) {
         qrow(o, label, json_text(opt.get(key)), unit);
     }
     o.push_str("</table>\n");
+    if let Some(timing) = opt.get("timing") {
+        o.push_str(
+            "<h3>Wall time</h3>\n<table>\n<tr><th>part</th><th>value</th><th>unit</th></tr>\n",
+        );
+        for (key, label) in [
+            ("setup_s", "setup (the start flown)"),
+            ("evaluations_s", "trial and point evaluations"),
+            ("derivatives_s", "finite-difference derivatives"),
+            ("qp_s", "QP subproblems"),
+            ("final_flight_s", "the optimum flown for output"),
+            ("other_s", "other"),
+        ] {
+            qrow(o, label, json_text(timing.get(key)), "s");
+        }
+        o.push_str("</table>\n");
+    }
 
     o.push_str("<h3>Optimum design</h3>\n<table>\n<tr><th>variable</th><th>value</th></tr>\n");
     if let Some(Value::Object(design)) = opt.get("design") {

@@ -219,8 +219,30 @@ pub fn optimization_summary(opt: &Optimum) -> Summary {
         "max_constraint_violation": r.max_violation,
         "function_evaluations": r.evaluations,
         "wall_time_s": opt.wall_time_s,
+        "timing": timing_json(opt),
         "design": design,
         "constraints": constraints,
     }));
     summary
+}
+
+/// Where an optimization's wall time went; `other_s` is the rest (the SQP's own arithmetic, its
+/// records and checkpoints).
+fn timing_json(opt: &optimizer::Optimum) -> serde_json::Value {
+    let t = &opt.result.timing;
+    let parts = [
+        opt.setup_s,
+        t.evaluations_s,
+        t.derivatives_s,
+        t.qp_s,
+        opt.final_flight_s,
+    ];
+    serde_json::json!({
+        "setup_s": opt.setup_s,
+        "evaluations_s": t.evaluations_s,
+        "derivatives_s": t.derivatives_s,
+        "qp_s": t.qp_s,
+        "final_flight_s": opt.final_flight_s,
+        "other_s": (opt.wall_time_s - parts.iter().sum::<f64>()).max(0.0),
+    })
 }

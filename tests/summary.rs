@@ -91,3 +91,36 @@ fn the_objective_is_reported_and_plotted_in_its_own_unit() {
         "axis in kg"
     );
 }
+
+#[test]
+fn the_wall_time_is_accounted_for_by_its_parts() {
+    // Each part is timed once: setup, the points' evaluations, the derivatives, the QPs and the
+    // optimum's output flight may not add up to more than the run's wall time.
+    let path =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/flat_earth_linear_tangent_law.toml");
+    let p = problem::load(&path).unwrap();
+    let opt = ascent::optimizer::optimize(
+        &p.mission,
+        p.formulation.as_ref().unwrap(),
+        Default::default(),
+    )
+    .unwrap();
+    let summary = ascent::run::optimization_summary(&opt);
+    let o = summary.optimization.as_ref().unwrap();
+    let wall = o["wall_time_s"].as_f64().unwrap();
+    let t = &o["timing"];
+    let part = |k: &str| t[k].as_f64().unwrap_or_else(|| panic!("timing.{k}"));
+    let parts = [
+        "setup_s",
+        "evaluations_s",
+        "derivatives_s",
+        "qp_s",
+        "final_flight_s",
+    ];
+    for k in parts {
+        assert!(part(k) > 0.0, "{k} = {}", part(k));
+    }
+    let sum: f64 = parts.iter().map(|k| part(k)).sum();
+    assert!(sum <= wall, "parts {sum} s > wall {wall} s");
+    assert!((sum + part("other_s") - wall).abs() <= 1e-12 * wall.max(1.0));
+}

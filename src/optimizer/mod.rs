@@ -23,6 +23,10 @@ pub struct Optimum {
     pub mission: Mission,
     pub flight: Flight,
     pub wall_time_s: f64,
+    /// Of the wall time: building the shooting problem (the start flown once) and flying the
+    /// optimum for output (the SQP's share is `result.timing`).
+    pub setup_s: f64,
+    pub final_flight_s: f64,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -91,6 +95,7 @@ pub fn optimize(
     let start = std::time::Instant::now();
     let f = started_from(formulation, options.start.as_deref());
     let shooting = Shooting::new(mission, &f)?;
+    let setup_s = start.elapsed().as_secs_f64();
     let mut settings = sqp_settings(&shooting);
     settings.checkpoint = options.checkpoint_dir.map(|d| sqp::CheckpointSettings {
         directory: d.to_path_buf(),
@@ -102,8 +107,10 @@ pub fn optimize(
     let result = sqp::solve(&shooting, &y0, &settings, options.progress)?;
     let design = shooting.unscale(&result.x);
     // Fly the final design with the file's own output sampling.
+    let flying = std::time::Instant::now();
     let mission = shooting.mission(&design, false)?;
     let flight = mission::fly(&mission);
+    let final_flight_s = flying.elapsed().as_secs_f64();
     Ok(Optimum {
         shooting,
         result,
@@ -111,6 +118,8 @@ pub fn optimize(
         mission,
         flight,
         wall_time_s: start.elapsed().as_secs_f64(),
+        setup_s,
+        final_flight_s,
     })
 }
 

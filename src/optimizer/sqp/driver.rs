@@ -1,5 +1,7 @@
 //! The SQP iteration as an argmin [`Solver`].
 
+use std::time::Instant;
+
 use argmin::core::{ArgminError, Error, Problem, Solver, State, TerminationReason, KV};
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
@@ -9,7 +11,7 @@ use super::super::nlp::{evaluate_checked, EvalError, Evaluation, Nlp};
 use super::history::IterRecord;
 use super::line_search::{Accepted, LineSearch, SearchFailure};
 use super::qp::{clamp_to_bounds, damped_bfgs, inf_norm, solve_qp, Iterate, QpStep};
-use super::{check_input, Multipliers, SqpSettings, SqpState, SqpStatus};
+use super::{check_input, Multipliers, SqpSettings, SqpState, SqpStatus, Timing};
 
 /// Initial l1 penalty: order one, since the problem is scaled.
 const INITIAL_PENALTY: f64 = 1.0;
@@ -77,6 +79,9 @@ pub struct Sqp {
     /// The last line search accepted a backtracked step (it guides what is flown ahead).
     #[serde(skip)]
     pub(super) backtracked: bool,
+    /// Where this process's time went.
+    #[serde(skip)]
+    pub(super) timing: Timing,
     /// One record per iteration (checkpointed with the solver, so a resumed
     /// run keeps the whole history).
     pub(super) history: Vec<IterRecord>,
@@ -109,6 +114,7 @@ impl Sqp {
             discretized_at: None,
             ahead: Vec::new(),
             backtracked: false,
+            timing: Timing::default(),
             history: Vec::new(),
             status: None,
             message: String::new(),
@@ -161,7 +167,9 @@ impl Sqp {
         x: &[f64],
     ) -> Result<Result<Evaluation, EvalError>, Error> {
         self.evaluations += 1;
-        problem.problem("evaluate", |p| Ok(evaluate_checked(p, x)))
+        let start = Instant::now();
+        let eval = problem.problem("evaluate", |p| Ok(evaluate_checked(p, x)));
+        Timing::add(&mut self.timing.evaluations_s, start, eval)
     }
 
     pub(super) fn derivatives<P: Nlp>(
@@ -173,11 +181,13 @@ impl Sqp {
         let mut count = 0;
         let ahead = std::mem::take(&mut self.ahead);
         let (lower, upper, fd) = (&self.lower, &self.upper, &self.fd);
+        let start = Instant::now();
         let result = problem.problem("derivatives", |p| {
             Ok(derivatives_with(
                 p, x, eval, lower, upper, fd, &ahead, &mut count,
             ))
-        })?;
+        });
+        let result = Timing::add(&mut self.timing.derivatives_s, start, result)?;
         self.evaluations += count;
         Ok(result)
     }
@@ -537,7 +547,9 @@ impl<P: Nlp> Solver<P, SqpState> for Sqp {
             text: "SQP iterate missing".to_string(),
         })?;
         let iteration = state.get_iter();
-        let (qp, elastic) = match self.subproblem(&cur) {
+        let start = Instant::now();
+        let subproblem = self.subproblem(&cur);
+        let (qp, elastic) = match Timing::add(&mut self.timing.qp_s, start, subproblem) {
             Ok(s) => s,
             Err(reason) => {
                 let record = self.record(iteration, &cur, true);

@@ -1,6 +1,8 @@
 //! The l1 merit function and its backtracking Armijo line search with a
 //! second-order correction.
 
+use std::time::Instant;
+
 use argmin::core::{Error, Problem};
 use nalgebra::{DMatrix, DVector};
 
@@ -8,6 +10,7 @@ use super::super::fd::{neighbours_ahead, Derivatives, FdError};
 use super::super::nlp::{evaluate_checked, EvalError, Evaluation, Nlp};
 use super::driver::Sqp;
 use super::qp::{clamp_to_bounds, solve_qp, Iterate};
+use super::Timing;
 
 impl Sqp {
     pub(super) fn merit(&self, eval: &Evaluation) -> f64 {
@@ -222,12 +225,14 @@ impl Sqp {
         }
         self.evaluations += 1;
         let (lower, upper, fd) = (&self.lower, &self.upper, &self.fd);
-        let (eval, ahead) = problem.problem("evaluate", |p| {
+        let start = Instant::now();
+        let flown = problem.problem("evaluate", |p| {
             Ok(rayon::join(
                 || evaluate_checked(p, x),
                 || neighbours_ahead(p, x, lower, upper, fd, spare),
             ))
-        })?;
+        });
+        let (eval, ahead) = Timing::add(&mut self.timing.evaluations_s, start, flown)?;
         self.ahead.extend(ahead);
         Ok(eval)
     }
@@ -242,12 +247,14 @@ impl Sqp {
         ahead: &[f64],
     ) -> Result<(Result<Evaluation, EvalError>, Result<Evaluation, EvalError>), Error> {
         self.evaluations += 1;
-        problem.problem("evaluate", |p| {
+        let start = Instant::now();
+        let flown = problem.problem("evaluate", |p| {
             Ok(rayon::join(
                 || evaluate_checked(p, x),
                 || evaluate_checked(p, ahead),
             ))
-        })
+        });
+        Timing::add(&mut self.timing.evaluations_s, start, flown)
     }
 
     /// Counts an evaluation made ahead, when it is used.
@@ -276,14 +283,16 @@ impl Sqp {
         };
         let c_eq = shift(&full.eq, &cur.deriv.jac_eq);
         let c_in = shift(&full.ineq, &cur.deriv.jac_in);
-        let Ok(qp) = solve_qp(
+        let start = Instant::now();
+        let qp = solve_qp(
             cur,
             (&c_eq, &c_in),
             &self.hessian,
             &self.lower,
             &self.upper,
             None,
-        ) else {
+        );
+        let Ok(qp) = Timing::add(&mut self.timing.qp_s, start, qp) else {
             return Ok((None, None));
         };
         let xt = self.trial_point(cur, &qp.d, 1.0);

@@ -260,6 +260,29 @@ pub struct SqpResult {
     /// Problem evaluations, finite differences included.
     pub evaluations: u64,
     pub history: Vec<IterRecord>,
+    /// Where the run's wall time went (this process only, not a checkpointed run's earlier part).
+    #[serde(default)]
+    pub timing: Timing,
+}
+
+/// Wall time by kind of work (seconds).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Timing {
+    /// Evaluations of points (the start, the line search's trials, a point's evaluation on steps
+    /// chosen afresh), with what spare threads flew beside them.
+    pub evaluations_s: f64,
+    /// The finite-difference evaluations not already flown beside a trial.
+    pub derivatives_s: f64,
+    /// The QP subproblems, second-order corrections included.
+    pub qp_s: f64,
+}
+
+impl Timing {
+    /// Adds the time since `start` to `field`; returns `value`.
+    pub(super) fn add<T>(field: &mut f64, start: std::time::Instant, value: T) -> T {
+        *field += start.elapsed().as_secs_f64();
+        value
+    }
 }
 
 /// Checks the starting point, bounds and settings; returns the bounds.
@@ -386,5 +409,6 @@ fn solve_here<P: Nlp + ?Sized>(
         iterations: state.get_iter(),
         evaluations: solver.evaluations,
         history,
+        timing: solver.timing,
     })
 }
