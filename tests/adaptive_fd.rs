@@ -199,10 +199,12 @@ fn the_dormand_prince_files_pose_the_same_problems_as_their_rk4_files() {
     fb.settings.path_sample_s = None;
     fb.settings.fd_step = fa.settings.fd_step;
     fb.settings.finite_difference = fa.settings.finite_difference;
-    for c in &mut fb.path {
+    // Both limits apply in the four air phases; the RK4 file's q limit over the whole flight.
+    for c in &fb.path {
         assert_eq!(c.phases, Some(vec![0, 1, 2, 3]));
-        c.phases = None;
     }
+    assert_eq!(fa.path[0].phases, None);
+    fb.path[0].phases = None;
     assert_eq!(fb, fa);
     // The steps end on the pitch knots: burn 1's every 100 s from t = 0.
     let m = load("orbit_raise_dp.toml").mission;
@@ -515,8 +517,8 @@ fn path_limits_on_adaptive_steps_are_sampled_on_each_integrations_own_grid() {
 #[test]
 fn minotaur_on_dormand_prince_converges_to_the_rk4_files_optimum() {
     // minotaur_v_mto_dp (q and alpha limits on the 0.5 s path grid) against minotaur_v_mto (RK4
-    // 0.5 s, limits at every step): both converge, to payloads 0.4 g apart (402.17702 and
-    // 402.17662 kg), which the two discretizations and the two samplings of the limits (the
+    // 0.5 s, limits at every step): both converge, to payloads 0.4 g apart (402.20111 and
+    // 402.20071 kg), which the two discretizations and the two samplings of the limits (the
     // same spacing, at other times) account for. The Dormand-Prince optimum's own error, the
     // first-order change when its tolerance is divided by 10, is far below that bound.
     let (a, b) = (load("minotaur_v_mto.toml"), load("minotaur_v_mto_dp.toml"));
@@ -536,7 +538,7 @@ fn minotaur_on_dormand_prince_converges_to_the_rk4_files_optimum() {
     let tight = tightened(&b.mission, 10.0);
     let eb = optimum_error(&ob, &fb, &tight, 1.0);
     assert!(eb.abs() < 1e-3, "Dormand-Prince's own error {eb:.3e} kg");
-    // 402.177 kg either way, within a gram.
+    // 402.201 kg either way, within a gram.
     assert!((va - vb).abs() < 1e-3, "{vb} kg vs RK4's {va} kg");
 }
 

@@ -726,3 +726,20 @@ fn a_file_that_is_not_utf8_is_placed_at_its_first_bad_byte() {
     assert!(run.stderr.starts_with(&expected), "{}", run.stderr);
     assert!(run.stderr.contains("not UTF-8"), "{}", run.stderr);
 }
+
+#[test]
+fn path_limit_windows_out_of_range_are_refused_at_their_key() {
+    let minotaur = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/minotaur_v_mto.toml"),
+    )
+    .unwrap();
+    for bad in [
+        "windows = 0",
+        "windows = 65",
+        "windows = -1",
+        "windows = 2.5",
+    ] {
+        let t = edit(&minotaur, "windows = 16", bad);
+        refused(&t, Some("optimize.path[1].windows"), bad);
+    }
+}

@@ -551,3 +551,57 @@ fn linear_tangent_problem_converges_from_the_built_starting_design_too() {
         "minimum time {t_opt} s vs indirect {tf} s"
     );
 }
+
+/// The largest gated, scaled alpha excess w (|alpha| - 8 deg) - (1 - w) over the air phases'
+/// integrator steps of `opt`'s optimum (the limit of minotaur_v_mto.toml, scale 1 deg).
+fn largest_alpha_excess(opt: &optimizer::Optimum) -> f64 {
+    let flight = ascent::mission::fly(&opt.shooting.mission(&opt.design, true).unwrap());
+    flight
+        .records
+        .iter()
+        .filter(|r| r.phase <= 3)
+        .map(|r| {
+            let s = ((r.point.f.q_pa / 5.0e3 - 0.8) / 0.4).clamp(0.0, 1.0);
+            let w = s * s * (3.0 - 2.0 * s);
+            w * (r.point.f.alpha_rad.to_degrees().abs() - 8.0) - (1.0 - w)
+        })
+        .fold(f64::MIN, f64::max)
+}
+
+#[test]
+fn windowed_alpha_envelopes_relax_one_per_phase_towards_the_plain_maximum() {
+    // Each window's envelope is the Kreisselmeier-Steinhauser sum over a subset of the phase's
+    // samples at weights at most theirs, so it is never above the phase's envelope, and never
+    // below the largest sample at full weight in its window: the 16-window problem lies between
+    // the one-envelope problem and the plain maximum (402.215 kg, docs/problem-format.md, "Path
+    // limits"), and so does its optimum. Both meet the limit at every integrator step.
+    let windowed = problem("minotaur_v_mto.toml");
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/minotaur_v_mto.toml");
+    let text = std::fs::read_to_string(path).unwrap();
+    let one = problem::parse(
+        &text.replace("windows = 16", "windows = 1"),
+        "one_window.toml",
+    )
+    .unwrap();
+    let (ow, o1) = (
+        optimize_from(&windowed, None).unwrap(),
+        optimize_from(&one, None).unwrap(),
+    );
+    for o in [&ow, &o1] {
+        assert_eq!(
+            o.result.status,
+            SqpStatus::Converged,
+            "{}",
+            o.result.message
+        );
+        assert!(o.result.kkt_optimality <= 1e-6 && o.result.max_violation <= 1e-6);
+        let g = largest_alpha_excess(o);
+        assert!(g <= 1e-6, "alpha over its limit by {g} deg");
+    }
+    let (pw, p1) = (ow.design[0], o1.design[0]);
+    // 402.201 against 402.177 kg: the windows recover most of the 38 g the one envelope costs.
+    assert!(
+        p1 + 0.01 < pw && pw < 402.215,
+        "payload {pw} kg with windows, {p1} kg without"
+    );
+}

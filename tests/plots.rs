@@ -156,6 +156,7 @@ fn limit(quantity: Quantity, kind: PathKind, value: f64) -> PathConstraint {
         while_q_above_pa: None,
         scale: value.abs().max(1.0),
         phases: None,
+        windows: 1,
     }
 }
 

@@ -47,8 +47,9 @@ pub enum PathKind {
     Min,
 }
 
-/// A path limit, enforced per phase on a smooth envelope (Kreisselmeier-Steinhauser) of its
-/// values at the phase's integrator steps.
+/// A path limit, enforced per phase on smooth envelopes (Kreisselmeier-Steinhauser) of its
+/// values at the phase's integrator steps: one over the whole phase, or one over each of
+/// `windows` equal shares of it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PathConstraint {
     pub quantity: Quantity,
@@ -58,6 +59,8 @@ pub struct PathConstraint {
     pub scale: f64,
     /// The phases (by index) it applies in; `None`: every phase.
     pub phases: Option<Vec<usize>>,
+    /// Envelopes per phase (at least 1).
+    pub windows: usize,
 }
 
 /// 0 below 0, 1 above 1, C1 in between (3s^2 - 2s^3).

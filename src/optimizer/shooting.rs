@@ -91,6 +91,37 @@ fn ks_max(samples: &[(f64, f64)], rho: f64) -> f64 {
     top + sum.ln() / rho
 }
 
+/// The weight in window `j` of `n` of a sample at share `s` of its phase (0 at the phase's first
+/// sample, 1 at its last): 1 inside the window's share, falling linearly to 0 over a quarter of
+/// a window beyond each edge. Every sample has weight 1 in some window, and a sample moving
+/// between windows (the phase lengthening) changes their envelopes continuously.
+fn window_weight(s: f64, j: usize, n: usize) -> f64 {
+    let width = 1.0 / n as f64;
+    let outside = (j as f64 * width - s).max(s - (j + 1) as f64 * width);
+    (1.0 - outside.max(0.0) / (0.25 * width)).max(0.0)
+}
+
+/// The envelopes of a phase's samples (value, weight) at `times` over `n` windows, in order.
+fn windowed_ks(samples: &[(f64, f64)], times: &[f64], n: usize) -> Vec<f64> {
+    let (first, last) = match (times.first(), times.last()) {
+        (Some(&a), Some(&b)) => (a, b),
+        _ => return vec![ks_max(&[], KS_RHO); n],
+    };
+    let span = last - first;
+    let share = |t: f64| if span > 0.0 { (t - first) / span } else { 0.0 };
+    (0..n)
+        .map(|j| {
+            let window: Vec<(f64, f64)> = samples
+                .iter()
+                .zip(times)
+                .map(|(&(g, w), &t)| (g, w * window_weight(share(t), j, n)))
+                .filter(|&(_, w)| w > 0.0)
+                .collect();
+            ks_max(&window, KS_RHO)
+        })
+        .collect()
+}
+
 /// Per variable: for a value of a time-indexed table whose knots are not designed, the law's
 /// phase and the knot before which the value changes nothing (the one before it, two before for
 /// a monotone cubic, whose slopes reach one knot further; a polynomial's every value reaches the
@@ -449,15 +480,19 @@ impl Shooting {
         }
         for c in &self.path {
             let mut samples: Vec<Vec<(f64, f64)>> = vec![Vec::new(); self.phases];
+            let mut times: Vec<Vec<f64>> = vec![Vec::new(); self.phases];
             for (r, &w) in flight.records.iter().zip(&weights) {
                 let v = c.quantity.value(&r.point, surface);
                 samples[r.phase].push((c.scaled(v, r.point.f.q_pa), w));
+                times[r.phase].push(r.point.t);
             }
-            ineq.extend(
-                path_phases(c, self.phases)
-                    .into_iter()
-                    .map(|k| ks_max(&samples[k], KS_RHO)),
-            );
+            for k in path_phases(c, self.phases) {
+                if c.windows == 1 {
+                    ineq.push(ks_max(&samples[k], KS_RHO));
+                } else {
+                    ineq.extend(windowed_ks(&samples[k], &times[k], c.windows));
+                }
+            }
         }
         Ok((objective, eq, ineq))
     }
@@ -493,7 +528,16 @@ impl Shooting {
                     PathKind::MaxAbs => format!("|{q}| <= {}", c.limit),
                     PathKind::Min => format!("{q} >= {}", c.limit),
                 };
-                ineq.push(format!("{limit} in phase '{phase}'{gate}"));
+                if c.windows == 1 {
+                    ineq.push(format!("{limit} in phase '{phase}'{gate}"));
+                } else {
+                    for j in 1..=c.windows {
+                        ineq.push(format!(
+                            "{limit} in phase '{phase}'{gate}, window {j} of {}",
+                            c.windows
+                        ));
+                    }
+                }
             }
         }
         (eq, ineq)
@@ -581,7 +625,7 @@ impl Nlp for Shooting {
         let path: usize = self
             .path
             .iter()
-            .map(|c| path_phases(c, self.phases).len())
+            .map(|c| path_phases(c, self.phases).len() * c.windows)
             .sum();
         self.terminal.len() + self.event.len() - self.num_eq() + path
     }
@@ -637,5 +681,110 @@ impl Nlp for Shooting {
         }
         n.recorded
             .share_from(self.start.variables[index].first_phase)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A phase's samples every 0.5 s over 60 s: a smooth hump peaking at `peak_s`.
+    fn hump(peak_s: f64, end_s: f64) -> (Vec<(f64, f64)>, Vec<f64>) {
+        let times: Vec<f64> = (0..)
+            .map(|k| 0.5 * k as f64)
+            .take_while(|&t| t < end_s)
+            .chain([end_s])
+            .collect();
+        let g = times
+            .iter()
+            .map(|t| (-((t - peak_s) / 8.0).powi(2)).exp() - 1.0)
+            .map(|g| (g, 1.0))
+            .collect();
+        (g, times)
+    }
+
+    #[test]
+    fn every_sample_is_whole_in_one_window_and_shares_fade_over_a_quarter_window() {
+        for n in [2, 3, 8, 16] {
+            for k in 0..=1000 {
+                let s = k as f64 / 1000.0;
+                let whole = (0..n).filter(|&j| window_weight(s, j, n) == 1.0).count();
+                assert!(whole >= 1, "share {s} in no window of {n}");
+            }
+            let w = 1.0 / n as f64;
+            // Half a margin beyond window 0's end: weight 1/2; a whole margin beyond: 0.
+            assert!((window_weight(w + 0.125 * w, 0, n) - 0.5).abs() < 1e-12);
+            assert!(window_weight(w + 0.25 * w, 0, n).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn windowed_envelopes_bound_the_largest_sample_more_tightly_than_one() {
+        // KS over N samples exceeds their maximum by at most ln(N) / rho (Kreisselmeier &
+        // Steinhauser): over fewer samples per window the bound is tighter.
+        let (samples, times) = hump(31.0, 60.0);
+        let top = samples.iter().map(|s| s.0).fold(f64::MIN, f64::max);
+        let one = ks_max(&samples, KS_RHO);
+        let eight = windowed_ks(&samples, &times, 8);
+        let worst = eight.iter().copied().fold(f64::MIN, f64::max);
+        let n = samples.len() as f64;
+        assert!(one >= top && one - top <= n.ln() / KS_RHO);
+        // The window holding the peak has 60 s / 8 * 1.5 / 0.5 s = 22.5 samples at most.
+        assert!(worst >= top && worst - top <= 23.0_f64.ln() / KS_RHO);
+        assert!(worst < one, "{worst} !< {one}");
+    }
+
+    #[test]
+    fn windowed_envelopes_lie_between_the_phase_envelope_and_their_largest_sample() {
+        // A window sums a subset of the phase's terms at weights at most theirs.
+        for peak in [0.0, 7.3, 31.0, 59.9] {
+            let (samples, times) = hump(peak, 60.2);
+            let one = ks_max(&samples, KS_RHO);
+            for n in [2, 5, 16] {
+                let windows = windowed_ks(&samples, &times, n);
+                for (j, &e) in windows.iter().enumerate() {
+                    assert!(e <= one + 1e-15, "window {j} of {n}: {e} > {one}");
+                    let largest = samples
+                        .iter()
+                        .zip(&times)
+                        .filter(|&(_, &t)| window_weight((t - times[0]) / 60.2, j, n) == 1.0)
+                        .map(|(s, _)| s.0)
+                        .fold(f64::MIN, f64::max);
+                    assert!(e >= largest - 1e-15, "window {j} of {n}: {e} < {largest}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn windowed_envelopes_move_continuously_with_the_phase_length() {
+        // Lengthening the phase moves every window's edges across the fixed samples: the
+        // envelopes change by an amount of the order of the change, not by a jump.
+        let (a, ta) = hump(30.0, 60.01);
+        let (b, tb) = hump(30.0, 60.01 + 1e-7);
+        let (ea, eb) = (windowed_ks(&a, &ta, 16), windowed_ks(&b, &tb, 16));
+        for (j, (x, y)) in ea.iter().zip(&eb).enumerate() {
+            assert!((x - y).abs() < 1e-5, "window {j}: {x} -> {y}");
+        }
+        // Scanning the length over most of a sample spacing (short of the next sample, whose
+        // appearance the flight's end taper smooths) never jumps either: a sample fading out of
+        // a window moves its envelope by ln(w) / rho, steeply near w = 0 but continuously, far
+        // below the ln(2) / rho = 0.014 of a sample appearing whole.
+        let mut last = windowed_ks(&a, &ta, 16);
+        for k in 1..=480 {
+            let (c, tc) = hump(30.0, 60.01 + 0.001 * k as f64);
+            let e = windowed_ks(&c, &tc, 16);
+            let jump = e
+                .iter()
+                .zip(&last)
+                .map(|(x, y)| (x - y).abs())
+                .fold(0.0, f64::max);
+            assert!(
+                jump < 1e-3,
+                "length {} s: jump {jump}",
+                60.01 + 0.001 * k as f64
+            );
+            last = e;
+        }
     }
 }

@@ -86,6 +86,8 @@ pub struct PathConfig {
     pub scale: Option<f64>,
     /// The phases the limit applies in (by name); default every phase.
     pub phases: Option<Vec<String>>,
+    /// Envelopes per phase, each over its share of the phase; default 1.
+    pub windows: Option<usize>,
 }
 
 /// A bound on a quantity at the start of a phase.
@@ -124,6 +126,9 @@ pub struct OptimizerSettingsConfig {
 
 /// Finest path-limit sampling: a million samples per 1000 s.
 const MIN_PATH_SAMPLE_S: f64 = 1e-3;
+
+/// Most envelopes of one path limit per phase (each is a row of every QP).
+const MAX_PATH_WINDOWS: usize = 64;
 
 /// The designable keys, for messages about a path that is not one.
 const DESIGNABLE: &str =
@@ -610,6 +615,16 @@ impl OptimizeConfig {
                     .transpose()?,
                 scale,
                 phases,
+                windows: match p.windows {
+                    None => 1,
+                    Some(w) if (1..=MAX_PATH_WINDOWS).contains(&w) => w,
+                    Some(_) => {
+                        return Err(invalid(
+                            format!("{key}.windows"),
+                            format!("must be 1 to {MAX_PATH_WINDOWS}"),
+                        ))
+                    }
+                },
             });
         }
         Ok(Formulation {
