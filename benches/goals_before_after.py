@@ -16,7 +16,7 @@ old_bin, old_tree = sys.argv[1], Path(sys.argv[2])
 new_bin = str(here / "target/release/ascent")
 reps = int(os.environ.get("REPS", "7"))
 names = ["delta_iii_dp", "minotaur_v_mto_dp", "orbit_raise_dp", "orbit_raise_polynomial",
-         "delta_iii", "flat_earth_linear_tangent_law"]
+         "delta_iii", "flat_earth_linear_tangent_law", "minotaur_v_mto"]
 cases = []
 for n in names:
     old = old_tree / "problems" / f"{n}.toml"

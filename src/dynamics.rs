@@ -331,6 +331,11 @@ impl Point {
             orbit::elements(self.mu_m3_s2, self.x.r_m, self.x.vr_m_s, self.x.vv_m_s)
         })
     }
+
+    /// The osculating orbit's size and shape ([`orbit::shape`]): no anomaly, not kept.
+    pub fn shape(&self) -> orbit::Shape {
+        orbit::shape(self.mu_m3_s2, self.x.r_m, self.x.vr_m_s, self.x.vv_m_s)
+    }
 }
 
 /// Same bits in every component.

@@ -20,30 +20,60 @@ pub struct Elements {
 
 /// Elements from r, Vr (radial) and Vv (horizontal) speeds.
 pub fn elements(mu: f64, r: f64, vr: f64, vv: f64) -> Elements {
+    let s = shape(mu, r, vr, vv);
+    let p = semi_latus_rectum(mu, r, vv);
+    // e cos f = p/r - 1, e sin f = Vr sqrt(p/mu) (conic equation and its time derivative).
+    let f = (vr * (p / mu).sqrt()).atan2(p / r - 1.0);
+    let tta = if s.e < 1.0 {
+        let n = (mu / s.a_m.powi(3)).sqrt();
+        (PI - mean_anomaly(s.e, f)) / n
+    } else {
+        f64::INFINITY
+    };
+    Elements {
+        a_m: s.a_m,
+        e: s.e,
+        true_anomaly_rad: f,
+        apoapsis_radius_m: s.apoapsis_radius_m,
+        periapsis_radius_m: s.periapsis_radius_m,
+        time_to_apoapsis_s: tta,
+    }
+}
+
+/// The size and shape of the osculating orbit, the fields of [`elements`] that need no anomaly.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Shape {
+    pub a_m: f64,
+    pub e: f64,
+    pub apoapsis_radius_m: f64,
+    pub periapsis_radius_m: f64,
+}
+
+/// The [`Shape`] of the orbit through planar state (r, Vr, Vv), as [`elements`] gives it.
+pub fn shape(mu: f64, r: f64, vr: f64, vv: f64) -> Shape {
     let v2 = vr * vr + vv * vv;
     // Vis-viva: V^2 = 2 mu / r - mu / a (docs/physics.md §1).
     let a = 1.0 / (2.0 / r - v2 / mu);
     // e = (r/mu) sqrt((Vv^2 - mu/r)^2 + (Vr Vv)^2) (docs/physics.md §1).
     let e = (r / mu) * ((vv * vv - mu / r).powi(2) + (vr * vv).powi(2)).sqrt();
-    let h = r * vv;
-    let p = h * h / mu;
-    // e cos f = p/r - 1, e sin f = Vr sqrt(p/mu) (conic equation and its time derivative).
-    let f = (vr * (p / mu).sqrt()).atan2(p / r - 1.0);
-    let periapsis = p / (1.0 + e);
-    let (apoapsis, tta) = if e < 1.0 {
-        let n = (mu / a.powi(3)).sqrt();
-        (a * (1.0 + e), (PI - mean_anomaly(e, f)) / n)
+    let periapsis = semi_latus_rectum(mu, r, vv) / (1.0 + e);
+    let apoapsis = if e < 1.0 {
+        a * (1.0 + e)
     } else {
-        (f64::INFINITY, f64::INFINITY)
+        f64::INFINITY
     };
-    Elements {
+    Shape {
         a_m: a,
         e,
-        true_anomaly_rad: f,
         apoapsis_radius_m: apoapsis,
         periapsis_radius_m: periapsis,
-        time_to_apoapsis_s: tta,
     }
+}
+
+/// p = h^2 / mu with h = r Vv.
+fn semi_latus_rectum(mu: f64, r: f64, vv: f64) -> f64 {
+    let h = r * vv;
+    h * h / mu
 }
 
 /// Mean anomaly in (-pi, pi] of an ellipse from its true anomaly (Kepler's equation).

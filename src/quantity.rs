@@ -1,7 +1,6 @@
 //! Named flight quantities: what events, constraints and outputs refer to.
 
 use crate::dynamics::{Forces, Point, State};
-use crate::orbit::Elements;
 
 macro_rules! quantities {
     ($($variant:ident => $name:literal),* $(,)?) => {
@@ -60,16 +59,15 @@ impl Quantity {
         if let Some(v) = self.local_value(p.t, &p.x, &p.f) {
             return v;
         }
-        let o = p.orbit();
         match self {
-            Quantity::SemiMajorAxis => o.a_m,
-            Quantity::Eccentricity => o.e,
-            Quantity::ApogeeRadius => o.apoapsis_radius_m,
-            Quantity::PerigeeRadius => o.periapsis_radius_m,
-            Quantity::ApogeeAltitude => o.apoapsis_radius_m - surface_radius_m,
-            Quantity::PerigeeAltitude => o.periapsis_radius_m - surface_radius_m,
-            Quantity::TrueAnomaly => o.true_anomaly_rad.to_degrees(),
-            Quantity::TimeToApogee => o.time_to_apoapsis_s,
+            Quantity::SemiMajorAxis => p.shape().a_m,
+            Quantity::Eccentricity => p.shape().e,
+            Quantity::ApogeeRadius => p.shape().apoapsis_radius_m,
+            Quantity::PerigeeRadius => p.shape().periapsis_radius_m,
+            Quantity::ApogeeAltitude => p.shape().apoapsis_radius_m - surface_radius_m,
+            Quantity::PerigeeAltitude => p.shape().periapsis_radius_m - surface_radius_m,
+            Quantity::TrueAnomaly => p.orbit().true_anomaly_rad.to_degrees(),
+            Quantity::TimeToApogee => p.orbit().time_to_apoapsis_s,
             _ => unreachable!("{} is a local quantity", self.name()),
         }
     }
@@ -77,12 +75,11 @@ impl Quantity {
     /// The range over which a quantity wraps, when it does: `time_to_apogee_s` jumps from 0 to
     /// a full period at apogee, `true_anomaly_deg` from 180 to -180. `None` for a quantity that
     /// never jumps (`downrange_angle_deg` is the integrated angle nu, never wrapped).
-    pub fn wrap_range(self, o: &Elements, mu: f64) -> Option<f64> {
+    pub fn wrap_range(self, p: &Point, mu: f64) -> Option<f64> {
         match self {
-            Quantity::TimeToApogee => Some(if o.a_m > 0.0 {
-                2.0 * std::f64::consts::PI * (o.a_m.powi(3) / mu).sqrt()
-            } else {
-                f64::INFINITY
+            Quantity::TimeToApogee => Some(match p.shape().a_m {
+                a if a > 0.0 => 2.0 * std::f64::consts::PI * (a.powi(3) / mu).sqrt(),
+                _ => f64::INFINITY,
             }),
             Quantity::TrueAnomaly => Some(360.0),
             _ => None,

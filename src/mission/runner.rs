@@ -756,7 +756,7 @@ impl<'m> Runner<'m> {
                 None => {
                     let p = seg_ref.point(t, x);
                     let d = q.value(&p, surface) - v;
-                    match q.wrap_range(p.orbit(), mu) {
+                    match q.wrap_range(&p, mu) {
                         Some(range) => crate::quantity::wrap_half(d, range),
                         None => d,
                     }
