@@ -172,6 +172,26 @@ fn a_drop_from_the_impact_altitude_ends_at_once() {
     assert_failed(&text, "ground_impact");
 }
 
+#[test]
+fn a_motor_that_burns_out_at_once_leaves_the_vehicle_on_the_ground() {
+    // 50 kN lifts 1,000 kg, but 1e-300, 1e-12 or 1e-6 kg of propellant burns out within 6e-8 s:
+    // the vehicle climbs at most (50 kN / 1000 kg - g) 6e-8 s = 2.4e-6 m/s, so it rises at most
+    // v^2 / 2g = 3e-13 m, below the resolution of an altitude (1e-9 m at the earth's radius):
+    // to the ground event it is on the ground from the start, and it lands at once instead of
+    // flying underground for the rest of the minute.
+    for load in ["1e-300", "1e-12", "1e-6"] {
+        let text = pad(50_000.0, true).replace(
+            "propellant_mass_kg = 500.0",
+            &format!("propellant_mass_kg = {load}"),
+        );
+        let s = assert_failed(&text, "ground_impact");
+        assert!(
+            s["final"]["time_s"].as_f64().unwrap() < 1e-6,
+            "{load} kg: {s}"
+        );
+    }
+}
+
 /// A circular orbit of radius 7,000 km waiting for an altitude it never reaches.
 fn coast(extra: &str) -> String {
     format!(

@@ -179,6 +179,7 @@ fn apogee_event(g: &dyn Fn(f64, &[f64; 4]) -> f64) -> [Event<'_, [f64; 4]>; 1] {
     [Event {
         g,
         direction: Direction::Falling,
+        from_zero: false,
     }]
 }
 
@@ -251,6 +252,7 @@ fn direction_filters_crossings() {
         let rising = [Event {
             g: &radial_velocity,
             direction: Direction::Rising,
+            from_zero: false,
         }];
         let out = run(&kepler, &x0, t_apo + 100.0, &s, &rising);
         assert_eq!(
@@ -264,6 +266,7 @@ fn direction_filters_crossings() {
         let either = [Event {
             g: &radial_velocity,
             direction: Direction::Either,
+            from_zero: false,
         }];
         let out = run(&kepler, &x0, period(), &s, &either);
         assert!((out.t - t_apo).abs() < 1e-3, "{} vs {t_apo}", out.t);
@@ -286,7 +289,11 @@ fn zero_at_start_does_not_fire() {
                 &[0.0],
                 1.0,
                 &settings(method),
-                &[Event { g: &g, direction }],
+                &[Event {
+                    g: &g,
+                    direction,
+                    from_zero: false,
+                }],
             );
             assert_eq!(out.stop, Stop::EndTime);
         }
@@ -322,10 +329,12 @@ fn earliest_of_two_events_in_one_step_wins() {
         Event {
             g: &late,
             direction: Direction::Rising,
+            from_zero: false,
         },
         Event {
             g: &early,
             direction: Direction::Either,
+            from_zero: false,
         },
     ];
     let methods = [
@@ -507,6 +516,7 @@ fn nan_event_function_is_non_finite() {
     let ev = [Event {
         g: &g,
         direction: Direction::Either,
+        from_zero: false,
     }];
     let err = integrate(
         &sys,

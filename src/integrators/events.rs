@@ -6,9 +6,9 @@ use super::{Direction, Event, Vector};
 /// A non-finite event value, or a non-finite state met while locating an event.
 pub(super) struct NotFinite;
 
-fn crosses(direction: Direction, g0: f64, g1: f64) -> bool {
-    let rising = g0 < 0.0 && g1 >= 0.0;
-    let falling = g0 > 0.0 && g1 <= 0.0;
+fn crosses(direction: Direction, from_zero: bool, g0: f64, g1: f64) -> bool {
+    let rising = (g0 < 0.0 && g1 >= 0.0) || (from_zero && g0 == 0.0 && g1 > 0.0);
+    let falling = (g0 > 0.0 && g1 <= 0.0) || (from_zero && g0 == 0.0 && g1 < 0.0);
     match direction {
         Direction::Rising => rising,
         Direction::Falling => falling,
@@ -99,7 +99,7 @@ fn earliest_event<X: Vector>(
 ) -> Result<Option<(usize, f64)>, NotFinite> {
     let mut best: Option<(usize, f64)> = None;
     for (i, ev) in events.iter().enumerate() {
-        if crosses(ev.direction, gl[i], gr[i]) {
+        if crosses(ev.direction, ev.from_zero, gl[i], gr[i]) {
             let root =
                 brent(|t| (ev.g)(t, &state(t)), tl, t1, gl[i], gr[i], tol).ok_or(NotFinite)?;
             if best.is_none_or(|(_, tb)| root < tb) {

@@ -138,6 +138,9 @@ pub enum Direction {
 pub struct Event<'a, X> {
     pub g: &'a dyn Fn(f64, &X) -> f64,
     pub direction: Direction,
+    /// It also fires on a step from g = 0 to the far side (after the dead time at the start):
+    /// the ground, which a vehicle starting on it and unable to climb meets at once.
+    pub from_zero: bool,
 }
 
 /// Interpolant of one step.
@@ -237,8 +240,8 @@ impl<X: Copy> IntegrationError<X> {
 ///   fixed-step methods re-take one method step of length tau from the step start, so the
 ///   state at the event is a true method step. The located time is Brent's best estimate,
 ///   within `event_time_tol_s` of the root.
-/// * No event fires within `event_time_tol_s` after t0 (nor for g(t0) = 0), so restarting
-///   at an event's time and state does not fire it again.
+/// * No event fires within `event_time_tol_s` after t0 (nor for g(t0) = 0, unless it fires
+///   `from_zero`), so restarting at an event's time and state does not fire it again.
 /// * `on_step` is called for every accepted step, including the last (shortened) one that
 ///   ends exactly at the event or at t_end.
 pub fn integrate<X: Vector, S: System<X>>(

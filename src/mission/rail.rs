@@ -36,6 +36,7 @@ impl Runner<'_> {
         let events = [Event {
             g: &end,
             direction: Direction::Rising,
+            from_zero: false,
         }];
         let out = integrators::integrate_steps(
             &rhs,

@@ -661,6 +661,7 @@ impl<'m> Runner<'m> {
         let events = [Event {
             g: &climb,
             direction: Direction::Rising,
+            from_zero: false,
         }];
         let mut settings = self.s.settings;
         settings.max_steps = self.s.steps_left;
@@ -787,10 +788,12 @@ impl<'m> Runner<'m> {
                 None => Event {
                     g: &impact as &dyn Fn(f64, &State) -> f64,
                     direction: Direction::Falling,
+                    from_zero: true,
                 },
                 Some(j) => Event {
                     g: &gs[*j] as &dyn Fn(f64, &State) -> f64,
                     direction: crossings[*j].direction,
+                    from_zero: false,
                 },
             })
             .collect();
