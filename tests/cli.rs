@@ -416,9 +416,9 @@ fn ragged_tables() {
     refused(&t, Some("aero.sphere.cd.values[1]"), "  [0.1],");
     let t = edit(&extended(), "  [0.1, 0.1],\n]", "]");
     refused(&t, Some("aero.sphere.cd.values"), "values = [");
-    // A row that is not a list of numbers at all.
+    // A row that is not a list of numbers at all: named at the row.
     let t = edit(&extended(), "  [0.1, 0.1],\n]", "  0.1,\n]");
-    refused(&t, Some("aero.sphere.cd.values"), "values = [");
+    refused(&t, Some("aero.sphere.cd.values[1]"), "  0.1,");
 }
 
 #[test]
@@ -742,4 +742,42 @@ fn path_limit_windows_out_of_range_are_refused_at_their_key() {
         let t = edit(&minotaur, "windows = 16", bad);
         refused(&t, Some("optimize.path[1].windows"), bad);
     }
+}
+
+#[test]
+fn a_table_axis_is_checked_before_its_values_count() {
+    // A repeated or missing axis value is the axis's fault, whatever the values' length.
+    let t = edit(
+        &extended(),
+        "altitude_m = [\n  0.0,\n  10000.0,\n]",
+        "altitude_m = [\n  0.0,\n  0.0,\n  10000.0,\n]",
+    );
+    refused_at(
+        &t,
+        Some("wind.altitude_m[1]"),
+        line_of(&t, "altitude_m = [") + 2,
+    );
+    let t = edit(
+        &extended(),
+        "altitude_m = [\n  0.0,\n  10000.0,\n]",
+        "altitude_m = []",
+    );
+    refused(&t, Some("wind.altitude_m"), "altitude_m = []");
+    // One axis value short stays a ragged table, named at the values.
+    let t = edit(
+        &extended(),
+        "altitude_m = [\n  0.0,\n  10000.0,\n]",
+        "altitude_m = [0.0]",
+    );
+    refused(&t, Some("wind.speed_m_s"), "speed_m_s = [0.0, 0.0]");
+}
+
+#[test]
+fn a_coefficient_value_of_the_wrong_type_is_named_at_its_element() {
+    let t = edit(
+        &extended(),
+        "  [0.1, 0.1],\n  [0.1, 0.1],\n]",
+        "  [0.1, 0.1],\n  [0.1, true],\n]",
+    );
+    refused(&t, Some("aero.sphere.cd.values[1][1]"), "[0.1, true]");
 }

@@ -169,6 +169,7 @@ pub(crate) fn deserialize_error(source: &str, file: &str, e: &toml::de::Error) -
                             format!("a coefficient table is missing required key `{field}`")
                         } else if inner.contains("untagged enum TableValues") {
                             key = format!("{key}.values");
+                            key.push_str(&lookup(&key).as_ref().and_then(odd_value).unwrap_or_default());
                             span = span_of(source, &key).unwrap_or(span);
                             values_help.to_string()
                         } else {
@@ -182,7 +183,13 @@ pub(crate) fn deserialize_error(source: &str, file: &str, e: &toml::de::Error) -
                     other.map_or("nothing", |v| v.type_str())
                 ),
             },
-            "TableValues" => values_help.to_string(),
+            "TableValues" => {
+                if let Some(odd) = lookup(&key).as_ref().and_then(odd_value) {
+                    key.push_str(&odd);
+                    span = span_of(source, &key).unwrap_or(span);
+                }
+                values_help.to_string()
+            }
             "PerElement" => "must be a number, or a list of numbers (one per table element)".to_string(),
             _ => message,
         };
@@ -361,4 +368,24 @@ fn key_at(source: &str, offset: usize, child: Option<&str>) -> Option<(String, R
         }
     }
     Some((key, span))
+}
+
+/// Where a `values` array breaks its form (a list of numbers, or a list of rows of numbers, as
+/// its first element says): the index of its first element that does not fit (`[i]` or
+/// `[i][j]`), if any.
+fn odd_value(values: &toml::Value) -> Option<String> {
+    let number = |v: &toml::Value| v.is_integer() || v.is_float();
+    let a = values.as_array()?;
+    if !a.first().is_some_and(toml::Value::is_array) {
+        return a.iter().position(|v| !number(v)).map(|i| format!("[{i}]"));
+    }
+    a.iter()
+        .enumerate()
+        .find_map(|(i, row)| match row.as_array() {
+            None => Some(format!("[{i}]")),
+            Some(r) => r
+                .iter()
+                .position(|v| !number(v))
+                .map(|j| format!("[{i}][{j}]")),
+        })
 }
