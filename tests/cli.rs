@@ -781,3 +781,31 @@ fn a_coefficient_value_of_the_wrong_type_is_named_at_its_element() {
     );
     refused(&t, Some("aero.sphere.cd.values[1][1]"), "[0.1, true]");
 }
+
+#[test]
+fn a_reference_to_a_stage_or_mass_that_is_not_there_lists_those_that_are() {
+    // A renamed stage is refused where the old name is used; the message shows the new one.
+    let minotaur = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/minotaur_v_mto.toml"),
+    )
+    .unwrap();
+    let cases = [
+        (
+            "name = \"stage1\"",
+            "name = \"first\"",
+            "(they are: first, stage2, stage3, stage4, stage5)",
+        ),
+        (
+            "name = \"fairing\"",
+            "name = \"shroud\"",
+            "(the stages are: stage1, stage2, stage3, stage4, stage5; the masses: shroud)",
+        ),
+    ];
+    for (old, new, listed) in cases {
+        let tmp = tempfile::tempdir().unwrap();
+        let problem = write_problem(tmp.path(), &edit(&minotaur, old, new));
+        let run = simulate(&problem, &tmp.path().join("out"));
+        assert_eq!(run.code, Some(2), "{}", run.stderr);
+        assert!(run.stderr.contains(listed), "{}", run.stderr);
+    }
+}

@@ -103,13 +103,7 @@ impl ProblemConfig {
         if self.phases.is_empty() {
             return Err(invalid("phases", "at least one phase is needed"));
         }
-        let stage_index = |key: &str, name: &str| {
-            vehicle
-                .stages
-                .iter()
-                .position(|s| s.name == name)
-                .ok_or_else(|| invalid(key, format!("no stage named '{name}' in vehicle.stages")))
-        };
+        let stage_index = |key: &str, name: &str| stage_index(vehicle, key, name);
         let mut phases = Vec::new();
         let mut laws = Vec::new();
         let mut names: Vec<&str> = Vec::new();
@@ -398,9 +392,18 @@ fn build_actions(k: &str, lists: ActionLists<'_>, vehicle: &Vehicle) -> Result<A
         } else if let Some(m) = vehicle.jettisonables.iter().position(|m| &m.name == name) {
             actions.jettison_masses.push(m);
         } else {
+            let masses: Vec<&str> = vehicle
+                .jettisonables
+                .iter()
+                .map(|m| m.name.as_str())
+                .collect();
             return Err(invalid(
                 key,
-                format!("'{name}' is neither a stage nor a vehicle.jettison mass"),
+                format!(
+                    "'{name}' is neither a stage nor a vehicle.jettison mass (the stages are: {}; the masses: {})",
+                    stage_names(vehicle),
+                    if masses.is_empty() { "none".to_string() } else { masses.join(", ") }
+                ),
             ));
         }
     }
@@ -437,7 +440,20 @@ fn stage_index(vehicle: &Vehicle, key: &str, name: &str) -> Result<usize, Invali
         .stages
         .iter()
         .position(|s| s.name == name)
-        .ok_or_else(|| invalid(key, format!("no stage named '{name}' in vehicle.stages")))
+        .ok_or_else(|| {
+            invalid(
+                key,
+                format!(
+                    "no stage named '{name}' in vehicle.stages (they are: {})",
+                    stage_names(vehicle)
+                ),
+            )
+        })
+}
+
+fn stage_names(vehicle: &Vehicle) -> String {
+    let names: Vec<&str> = vehicle.stages.iter().map(|s| s.name.as_str()).collect();
+    names.join(", ")
 }
 
 /// A quantity that wraps (time to apogee, true anomaly) is a crossing trigger only in the
