@@ -484,7 +484,9 @@ impl Shooting {
             for (r, &w) in flight.records.iter().zip(&weights) {
                 let v = c.quantity.value(&r.point, surface);
                 samples[r.phase].push((c.scaled(v, r.point.f.q_pa), w));
-                times[r.phase].push(r.point.t);
+                if c.windows > 1 {
+                    times[r.phase].push(r.point.t);
+                }
             }
             for k in path_phases(c, self.phases) {
                 if c.windows == 1 {
