@@ -73,17 +73,5 @@ pub(crate) fn table(key_x: &str, key_y: &str, x: &[f64], y: &[f64]) -> Result<Ta
             ),
         ));
     }
-    Table1::new(x.to_vec(), y.to_vec()).map_err(|e| match e {
-        crate::interp::TableError::NotIncreasing { index, .. } => invalid(
-            format!("{key_x}[{index}]"),
-            format!(
-                "must be strictly increasing: element [{index}] is not greater than element [{}]",
-                index - 1
-            ),
-        ),
-        crate::interp::TableError::Empty { .. } => {
-            invalid(key_x, "must not be empty: a table needs at least one point")
-        }
-        e => invalid(key_x, e.to_string()),
-    })
+    Table1::new(x.to_vec(), y.to_vec()).map_err(|e| invalid(key_x, e.to_string()))
 }
