@@ -334,7 +334,7 @@ fn pchip_end_slope(h0: f64, h1: f64, delta0: f64, delta1: f64) -> f64 {
 }
 
 /// Checks that breakpoints are non-empty, finite and strictly increasing.
-fn check_breakpoints(what: &'static str, xs: &[f64]) -> Result<(), TableError> {
+pub fn check_breakpoints(what: &'static str, xs: &[f64]) -> Result<(), TableError> {
     if xs.is_empty() {
         return Err(TableError::Empty { what });
     }

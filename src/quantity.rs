@@ -77,7 +77,8 @@ impl Quantity {
     /// never jumps (`downrange_angle_deg` is the integrated angle nu, never wrapped).
     pub fn wrap_range(self, p: &Point, mu: f64) -> Option<f64> {
         match self {
-            Quantity::TimeToApogee => Some(match p.shape().a_m {
+            // The point's elements, kept: its value needed them.
+            Quantity::TimeToApogee => Some(match p.orbit().a_m {
                 a if a > 0.0 => 2.0 * std::f64::consts::PI * (a.powi(3) / mu).sqrt(),
                 _ => f64::INFINITY,
             }),

@@ -573,8 +573,11 @@ fn windowed_alpha_envelopes_relax_one_per_phase_towards_the_plain_maximum() {
     // Each window's envelope is the Kreisselmeier-Steinhauser sum over a subset of the phase's
     // samples at weights at most theirs, so it is never above the phase's envelope, and never
     // below the largest sample at full weight in its window: the 16-window problem lies between
-    // the one-envelope problem and the plain maximum (402.215 kg, docs/problem-format.md, "Path
-    // limits"), and so does its optimum. Both meet the limit at every integrator step.
+    // the one-envelope problem and the plain maximum, and so does its optimum (a relaxation
+    // ordering, not a figure of ours). The plain maximum's 402.215 kg is our own earlier run of
+    // that formulation, which stalled at KKT 6e-2 (docs/problem-format.md, "Path limits"): an
+    // upper bound only as far as that run came near its optimum. Both meet the limit at every
+    // integrator step.
     let windowed = problem("minotaur_v_mto.toml");
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/minotaur_v_mto.toml");
     let text = std::fs::read_to_string(path).unwrap();

@@ -48,21 +48,19 @@ pub(crate) fn table(key_x: &str, key_y: &str, x: &[f64], y: &[f64]) -> Result<Ta
         finite(&format!("{key_y}[{i}]"), *v)?;
     }
     // The axis first: an empty or unsorted one is wrong whatever the values' length.
-    if x.is_empty() {
-        return Err(invalid(
-            key_x,
-            "must not be empty: a table needs at least one point",
-        ));
-    }
-    if let Some(index) = (1..x.len()).find(|&i| x[i] <= x[i - 1]) {
-        return Err(invalid(
+    crate::interp::check_breakpoints("x", x).map_err(|e| match e {
+        crate::interp::TableError::NotIncreasing { index, .. } => invalid(
             format!("{key_x}[{index}]"),
             format!(
                 "must be strictly increasing: element [{index}] is not greater than element [{}]",
                 index - 1
             ),
-        ));
-    }
+        ),
+        crate::interp::TableError::Empty { .. } => {
+            invalid(key_x, "must not be empty: a table needs at least one point")
+        }
+        e => invalid(key_x, e.to_string()),
+    })?;
     if x.len() != y.len() {
         return Err(invalid(
             key_y,

@@ -122,12 +122,12 @@ pub(crate) fn deserialize_error(source: &str, file: &str, e: &toml::de::Error) -
     let mut message = message
         .replacen("unknown field", "unknown key", 1)
         .replace("expected f64", "expected a number");
+    // The file as values, parsed once, for the keys the message leads to.
+    let root: Option<toml::Value> = toml::from_str(source).ok();
+    let value_at = |k: &str| KeyPath::parse(k)?.lookup(root.as_ref()?);
     if let Some(field) = missing {
         // A misspelt required key: name the misspelling where it is written.
-        let table: Option<toml::Value> = toml::from_str::<toml::Value>(source)
-            .ok()
-            .and_then(|v| KeyPath::parse(&key)?.lookup(&v).cloned());
-        let near = table.as_ref().and_then(|t| t.as_table()).and_then(|t| {
+        let near = value_at(&key).and_then(|t| t.as_table()).and_then(|t| {
             t.keys()
                 .find(|k| *k != &field && strsim::levenshtein(k, &field) <= 2)
                 .cloned()
@@ -150,15 +150,11 @@ pub(crate) fn deserialize_error(source: &str, file: &str, e: &toml::de::Error) -
         .strip_prefix("data did not match any variant of untagged enum ")
         .map(str::to_string)
     {
-        let lookup = |key: &str| -> Option<toml::Value> {
-            let v: toml::Value = toml::from_str(source).ok()?;
-            KeyPath::parse(key)?.lookup(&v).cloned()
-        };
         let values_help = "`values` must be a list of numbers (a table against mach or alpha_deg), \
                            or a list of rows of numbers (one row per mach value, one number per alpha_deg value)";
         message = match name.as_str() {
-            "CoefConfig" => match lookup(&key) {
-                Some(v @ toml::Value::Table(_)) => match CoefTable::deserialize(v) {
+            "CoefConfig" => match value_at(&key) {
+                Some(v @ toml::Value::Table(_)) => match CoefTable::deserialize(v.clone()) {
                     Err(inner) => {
                         let inner = inner.message().trim().to_string();
                         if let Some(field) = inner.strip_prefix("unknown field `").and_then(|m| m.split('`').next()) {
@@ -169,7 +165,7 @@ pub(crate) fn deserialize_error(source: &str, file: &str, e: &toml::de::Error) -
                             format!("a coefficient table is missing required key `{field}`")
                         } else if inner.contains("untagged enum TableValues") {
                             key = format!("{key}.values");
-                            key.push_str(&lookup(&key).as_ref().and_then(odd_value).unwrap_or_default());
+                            key.push_str(&value_at(&key).and_then(odd_value).unwrap_or_default());
                             span = span_of(source, &key).unwrap_or(span);
                             values_help.to_string()
                         } else {
@@ -184,7 +180,7 @@ pub(crate) fn deserialize_error(source: &str, file: &str, e: &toml::de::Error) -
                 ),
             },
             "TableValues" => {
-                if let Some(odd) = lookup(&key).as_ref().and_then(odd_value) {
+                if let Some(odd) = value_at(&key).and_then(odd_value) {
                     key.push_str(&odd);
                     span = span_of(source, &key).unwrap_or(span);
                 }
@@ -200,11 +196,7 @@ pub(crate) fn deserialize_error(source: &str, file: &str, e: &toml::de::Error) -
         .strip_prefix("invalid type: ")
         .and_then(|m| m.split(", expected").next())
     {
-        let root: Option<toml::Value> = toml::from_str(source).ok();
-        let table_at = |k: &str| {
-            let v = KeyPath::parse(k)?.lookup(root.as_ref()?)?;
-            v.as_table().map(|t| (k.to_string(), t))
-        };
+        let table_at = |k: &str| value_at(k)?.as_table().map(|t| (k.to_string(), t));
         // serde may place it at another key of the tagged table: then search that table.
         let parent = key.rfind(['.', '[']).map(|i| &key[..i]);
         let tagged = parent
