@@ -809,3 +809,14 @@ fn a_reference_to_a_stage_or_mass_that_is_not_there_lists_those_that_are() {
         assert!(run.stderr.contains(listed), "{}", run.stderr);
     }
 }
+
+#[test]
+fn a_misspelt_crossing_value_is_named_where_it_is_written() {
+    let transfer = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("problems/templates/orbit_transfer.toml"),
+    )
+    .unwrap();
+    let t = edit(&transfer, "value = 107.0685", "valuex = 107.0685");
+    refused(&t, Some("phases[2].start.valuex"), "valuex = 107.0685");
+}

@@ -310,7 +310,17 @@ pub(crate) fn parse_trigger(
             )
         })?;
         if !t.contains_key("value") {
-            return Err(invalid(key, "`quantity` needs a `value`"));
+            // A misspelt `value` is named where it is written.
+            let misspelt = keys
+                .iter()
+                .find(|k| **k != "quantity" && strsim::levenshtein(k, "value") <= 2);
+            return Err(match misspelt {
+                Some(k) => invalid(
+                    format!("{key}.{k}"),
+                    format!("unknown key `{k}`; did you mean `value`, which `quantity` needs?"),
+                ),
+                None => invalid(key, "`quantity` needs a `value`"),
+            });
         }
         if keys.len() != 2 {
             return Err(invalid(
