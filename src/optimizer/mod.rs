@@ -1,10 +1,11 @@
 //! Optimization: what to optimize ([`formulation`]), the problem interface ([`nlp`]),
-//! finite-difference derivatives ([`fd`]), an SQP solver run by argmin ([`sqp`]) and the
-//! trajectory shooting layer ([`shooting`]). Nothing here reads files: `run` hands in a built
-//! mission and formulation.
+//! finite-difference derivatives ([`fd`]), the threads they run on ([`pool`]), an SQP solver
+//! run by argmin ([`sqp`]) and the trajectory shooting layer ([`shooting`]). Nothing here reads
+//! files: `run` hands in a built mission and formulation.
 pub mod fd;
 pub mod formulation;
 pub mod nlp;
+pub mod pool;
 pub mod shooting;
 pub mod sqp;
 

@@ -333,8 +333,7 @@ pub fn solve<P: Nlp + ?Sized>(
     progress: Option<ProgressFn>,
 ) -> Result<SqpResult, SqpError> {
     check_input(problem, x0, settings)?;
-    // On a thread of the pool, whose parallel work then needs no hand-over from outside it.
-    rayon::scope(|_| solve_here(problem, x0, settings, progress))
+    super::pool::run_alone(|| solve_here(problem, x0, settings, progress))
 }
 
 fn solve_here<P: Nlp + ?Sized>(

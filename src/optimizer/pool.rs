@@ -1,0 +1,93 @@
+//! The threads an optimization's flights run on.
+//!
+//! A rayon worker with nothing to do goes to sleep within microseconds, and waking it takes
+//! 50 to 130 us on a virtual machine (measured on the 2-core KVM machine of
+//! `results/BENCHMARKS.md`): as long as a Delta III flight. So a flight handed to a sleeping
+//! thread beside another often starts only when the other is done. An optimization run alone
+//! therefore gets a pool of its own whose other threads keep looking for work for as long as it
+//! runs ("active waiting", as OpenMP's `OMP_WAIT_POLICY=active`), yielding their core to any
+//! other thread that wants it.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// Runs `f` on a pool of its own with as many threads as the current one, whose other threads
+/// look for its parallel work without sleeping until `f` returns, when called from outside any
+/// pool with more than one thread; else on the current pool as it is (inside a pool other work
+/// may be waiting for its threads: a batch's other problems). What `f` computes must not depend
+/// on which thread runs what.
+pub fn run_alone<R: Send>(f: impl FnOnce() -> R + Send) -> R {
+    let threads = rayon::current_num_threads();
+    if threads > 1 && rayon::current_thread_index().is_none() {
+        if let Ok(pool) = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .thread_name(|i| format!("ascent-{i}"))
+            .build()
+        {
+            return pool.install(|| with_busy_helpers(f));
+        }
+    }
+    // On a thread of the pool, whose parallel work then needs no hand-over from outside it.
+    rayon::scope(|_| f())
+}
+
+/// `f` on this worker while every other worker of its pool runs the pool's pending work until
+/// `f` returns, yielding its core between looks.
+fn with_busy_helpers<R: Send>(f: impl FnOnce() -> R + Send) -> R {
+    let done = AtomicBool::new(false);
+    let home = rayon::current_thread_index();
+    rayon::scope(|s| {
+        s.spawn_broadcast(|_, ctx| {
+            if Some(ctx.index()) == home {
+                return;
+            }
+            while !done.load(Ordering::Acquire) {
+                if rayon::yield_now() != Some(rayon::Yield::Executed) {
+                    std::thread::yield_now();
+                }
+            }
+        });
+        let value = f();
+        done.store(true, Ordering::Release);
+        value
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn runs_on_a_pool_of_its_own_from_outside_and_on_the_current_pool_inside() {
+        let outside = std::thread::spawn(|| {
+            run_alone(|| (rayon::current_thread_index(), rayon::current_num_threads()))
+        })
+        .join()
+        .unwrap();
+        assert!(outside.0.is_some(), "on a pool thread");
+        assert_eq!(outside.1, rayon::current_num_threads());
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(3)
+            .build()
+            .unwrap();
+        let inside = pool.install(|| run_alone(rayon::current_num_threads));
+        assert_eq!(inside, 3);
+    }
+
+    #[test]
+    fn parallel_work_inside_completes_with_every_result_in_order() {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        let serial: Vec<u64> = pool.install(|| (0..200u64).map(|i| i * i).collect());
+        let parallel: Vec<u64> = std::thread::spawn(|| {
+            run_alone(|| {
+                use rayon::prelude::*;
+                (0..200u64).into_par_iter().map(|i| i * i).collect()
+            })
+        })
+        .join()
+        .unwrap();
+        assert_eq!(serial, parallel);
+    }
+}

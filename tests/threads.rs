@@ -1,0 +1,82 @@
+//! An optimization run from the command line gets a pool of its own whose idle threads keep
+//! looking for work (`optimizer::pool`). Whatever the number of threads, it writes the same
+//! bytes: the same iterates, the same optimum, the same flight.
+
+use std::path::Path;
+use std::process::Command;
+
+/// `ascent optimize <problem>` on `threads` threads: its folder's files but the run's own
+/// timings, which `summary.json` and `report.html` carry.
+fn optimized(problem: &str, threads: usize, out: &Path) -> Vec<(String, Vec<u8>)> {
+    let file = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("problems")
+        .join(problem);
+    let o = Command::new(env!("CARGO_BIN_EXE_ascent"))
+        .args(["optimize", "--quiet", "--out"])
+        .arg(out)
+        .arg(&file)
+        .env("RAYON_NUM_THREADS", threads.to_string())
+        .output()
+        .expect("run ascent");
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{problem} on {threads} threads: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let mut files: Vec<(String, Vec<u8>)> = std::fs::read_dir(out)
+        .unwrap()
+        .map(|e| e.unwrap())
+        .map(|e| (e.file_name().to_string_lossy().into_owned(), e.path()))
+        .filter(|(name, _)| name != "report.html")
+        .map(|(name, path)| {
+            let mut bytes = std::fs::read(&path).unwrap();
+            if name == "summary.json" {
+                let mut s: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
+                let o = s["optimization"].as_object_mut().unwrap();
+                assert_eq!(o["status"], "converged", "{problem} on {threads} threads");
+                o.remove("wall_time_s");
+                o.remove("timing");
+                bytes = serde_json::to_vec(&s).unwrap();
+            }
+            (name, bytes)
+        })
+        .collect();
+    files.sort();
+    files
+}
+
+fn same_bytes_on_one_two_and_three_threads(problem: &str) {
+    let tmp = tempfile::tempdir().unwrap();
+    let one = optimized(problem, 1, &tmp.path().join("1"));
+    for name in [
+        "trajectory.csv",
+        "history.csv",
+        "optimum.toml",
+        "summary.json",
+    ] {
+        assert!(one.iter().any(|(n, _)| n == name), "{problem}: no {name}");
+    }
+    for threads in [2, 3] {
+        let other = optimized(problem, threads, &tmp.path().join(threads.to_string()));
+        assert_eq!(
+            one.iter().map(|f| &f.0).collect::<Vec<_>>(),
+            other.iter().map(|f| &f.0).collect::<Vec<_>>()
+        );
+        for ((name, a), (_, b)) in one.iter().zip(&other) {
+            assert!(a == b, "{problem}: {name} differs on {threads} threads");
+        }
+    }
+}
+
+#[test]
+fn a_dormand_prince_optimization_writes_the_same_bytes_on_one_two_and_three_threads() {
+    // Every perturbation flown on the reference's steps, from launch or resumed.
+    same_bytes_on_one_two_and_three_threads("minotaur_v_mto_dp.toml");
+}
+
+#[test]
+fn a_fixed_step_optimization_writes_the_same_bytes_on_one_two_and_three_threads() {
+    // Second-order corrections and backtracked steps, flown ahead on spare threads.
+    same_bytes_on_one_two_and_three_threads("two_stage_parking_orbit.toml");
+}
