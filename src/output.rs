@@ -2,10 +2,11 @@
 //! problem's results get; writes that stay inside their folder.
 
 use crate::dynamics::Point;
-use crate::mission::{Flight, Mission};
+use crate::mission::{Flight, Mission, Record};
 use crate::optimizer::formulation::{PathConstraint, PathKind};
 use crate::problem::{Problem, ProblemError};
 use crate::quantity::Quantity;
+use rayon::prelude::*;
 use serde::Serialize;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -361,19 +362,35 @@ pub fn trajectory_csv(m: &Mission, flight: &Flight) -> Result<Vec<u8>, String> {
     let mut w = csv::Writer::from_writer(Vec::new());
     w.write_record(TRAJECTORY_COLUMNS)
         .map_err(|e| e.to_string())?;
-    for (rec, downrange) in flight.records.iter().zip(&flight.downrange_m) {
-        let p = &rec.point;
-        let row = columns.iter().map(|c| match c {
-            Column::Phase => m.phases[rec.phase].name.clone(),
-            Column::Downrange => number(*downrange),
-            Column::GroundDownrange => number(ground_downrange_m(m, p)),
-            Column::Latitude => number(p.f.geometry.lat().to_degrees()),
-            Column::Point(q) => number(q.value(p, surface)),
-        });
-        w.write_record(row).map_err(|e| e.to_string())?;
+    let mut csv = w.into_inner().map_err(|e| e.to_string())?;
+    // Blocks of rows in parallel: a record's text does not depend on the others'.
+    let rows: Vec<(&Record, &f64)> = flight.records.iter().zip(&flight.downrange_m).collect();
+    let blocks = rows
+        .par_chunks(CSV_BLOCK_ROWS)
+        .map(|block| {
+            let mut w = csv::Writer::from_writer(Vec::new());
+            for &(rec, downrange) in block {
+                let p = &rec.point;
+                let row = columns.iter().map(|c| match c {
+                    Column::Phase => m.phases[rec.phase].name.clone(),
+                    Column::Downrange => number(*downrange),
+                    Column::GroundDownrange => number(ground_downrange_m(m, p)),
+                    Column::Latitude => number(p.f.geometry.lat().to_degrees()),
+                    Column::Point(q) => number(q.value(p, surface)),
+                });
+                w.write_record(row).map_err(|e| e.to_string())?;
+            }
+            w.into_inner().map_err(|e| e.to_string())
+        })
+        .collect::<Result<Vec<_>, String>>()?;
+    for b in blocks {
+        csv.extend_from_slice(&b);
     }
-    w.into_inner().map_err(|e| e.to_string())
+    Ok(csv)
 }
+
+/// Rows of `trajectory.csv` formatted as one task.
+const CSV_BLOCK_ROWS: usize = 256;
 
 /// Shortest round-trip text of a number, in exponent form when very small or large.
 fn number(v: f64) -> String {
@@ -518,15 +535,14 @@ pub fn problem_folder(problem: &Problem) -> Result<String, ProblemError> {
     })
 }
 
-/// Write `summary.json` and `trajectory.csv` of a flight into `dir`.
+/// Write `summary.json` and a flight's `trajectory.csv` ([`trajectory_csv`]) into `dir`.
 pub fn write_flight(
     dir: &Path,
-    m: &Mission,
-    flight: &Flight,
+    csv: Result<Vec<u8>, String>,
     summary: &Summary,
 ) -> Result<(), OutputError> {
     let csv_path = dir.join("trajectory.csv");
-    let csv = trajectory_csv(m, flight).map_err(|message| OutputError::Encode {
+    let csv = csv.map_err(|message| OutputError::Encode {
         path: csv_path.display().to_string(),
         message,
     })?;

@@ -43,8 +43,8 @@ pub fn simulate(problem: &Problem, dir: &Path) -> Result<Outcome, RunError> {
     let flight = mission::fly(m);
     let mut summary = Summary::new(m, &flight);
     summary.path_limits = output::limit_peaks(m, &flight, limits(problem));
-    output::write_flight(dir, m, &flight, &summary)?;
-    let svgs = plots::flight_svgs(m, &flight, limits(problem));
+    let (csv, svgs) = flight_files(m, &flight, limits(problem));
+    output::write_flight(dir, csv, &summary)?;
     crate::report::write(dir, &summary, &problem.config.description, &svgs)?;
     Ok(Outcome {
         summary,
@@ -104,18 +104,17 @@ pub fn optimize(
     };
     let mut summary = optimization_summary(&opt);
     summary.path_limits = output::limit_peaks(&opt.mission, &opt.flight, limits(problem));
-    output::write_flight(dir, &opt.mission, &opt.flight, &summary)?;
+    let physical = |v: f64| opt.shooting.physical_objective(v);
+    let ((csv, mut svgs), history_svgs) = rayon::join(
+        || flight_files(&opt.mission, &opt.flight, limits(problem)),
+        || plots::history_svgs_in(&opt.result.history, &opt.objective_name(), &physical),
+    );
+    output::write_flight(dir, csv, &summary)?;
     output::write_atomic(
         &dir.join("history.csv"),
         &optimizer::history_csv(&opt.result.history),
     )?;
-    let mut svgs = plots::flight_svgs(&opt.mission, &opt.flight, limits(problem));
-    let physical = |v: f64| opt.shooting.physical_objective(v);
-    svgs.extend(plots::history_svgs_in(
-        &opt.result.history,
-        &opt.objective_name(),
-        &physical,
-    ));
+    svgs.extend(history_svgs);
     crate::report::write(dir, &summary, &problem.config.description, &svgs)?;
     let text = crate::problem::optimum_toml(problem, &opt.shooting.start, &opt.design).map_err(
         |message| OutputError::Encode {
@@ -169,14 +168,28 @@ fn start_failed(
         "message": message,
         "iterations": 0,
     }));
-    let written = output::write_flight(dir, &m, &flight, &summary).and_then(|_| {
-        let svgs = plots::flight_svgs(&m, &flight, limits(problem));
-        crate::report::write(dir, &summary, &problem.config.description, &svgs)
-    });
+    let (csv, svgs) = flight_files(&m, &flight, limits(problem));
+    let written = output::write_flight(dir, csv, &summary)
+        .and_then(|_| crate::report::write(dir, &summary, &problem.config.description, &svgs));
     match written {
         Ok(()) => RunError::StartFailed(message),
         Err(w) => w.into(),
     }
+}
+
+/// Plots: (file stem, SVG text).
+type Svgs = Vec<(String, String)>;
+
+/// A flight's `trajectory.csv` text and its plots, made side by side.
+fn flight_files(
+    m: &mission::Mission,
+    flight: &mission::Flight,
+    limits: &[PathConstraint],
+) -> (Result<Vec<u8>, String>, Svgs) {
+    rayon::join(
+        || output::trajectory_csv(m, flight),
+        || plots::flight_svgs(m, flight, limits),
+    )
 }
 
 /// The path limits of the problem's `[optimize]` section, drawn on the plots.

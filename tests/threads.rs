@@ -80,3 +80,31 @@ fn a_fixed_step_optimization_writes_the_same_bytes_on_one_two_and_three_threads(
     // Second-order corrections and backtracked steps, flown ahead on spare threads.
     same_bytes_on_one_two_and_three_threads("two_stage_parking_orbit.toml");
 }
+
+#[test]
+fn trajectory_csv_made_in_blocks_has_every_record_once_and_in_order() {
+    // Its rows are formatted in blocks of 256 in parallel: a flight of thousands of records
+    // must come out whole, one row per record, the blocks in their order.
+    let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/minotaur_v_mto.toml");
+    let p = ascent::problem::load(&file).unwrap();
+    let flight = ascent::mission::fly(&p.mission);
+    assert!(
+        flight.records.len() > 3 * 256,
+        "{} records",
+        flight.records.len()
+    );
+    let csv = ascent::output::trajectory_csv(&p.mission, &flight).unwrap();
+    let mut reader = csv::Reader::from_reader(csv.as_slice());
+    let header = reader.headers().unwrap().clone();
+    assert_eq!(
+        header.iter().collect::<Vec<_>>(),
+        ascent::output::TRAJECTORY_COLUMNS
+    );
+    let times: Vec<f64> = reader
+        .records()
+        .map(|r| r.unwrap()[0].parse().unwrap())
+        .collect();
+    let expected: Vec<f64> = flight.records.iter().map(|r| r.point.t).collect();
+    // Written as the shortest text that reads back to the same number.
+    assert_eq!(times, expected);
+}

@@ -25,6 +25,7 @@ const LABEL_FONT: f64 = 11.0;
 const CHAR_WIDTH: f64 = 0.62;
 
 /// A data series; non-finite points break the line.
+#[derive(Clone)]
 pub struct Series {
     pub label: String,
     pub color: &'static str,
@@ -34,6 +35,7 @@ pub struct Series {
 
 /// A limit: the bound it sets along x (non-finite where it does not apply, so that it is drawn
 /// only where it does), and its nominal value, which the y axis spans when it is near the data.
+#[derive(Clone)]
 pub struct LimitCurve {
     pub label: String,
     pub level: f64,
@@ -41,6 +43,7 @@ pub struct LimitCurve {
 }
 
 /// A marked point with a label.
+#[derive(Clone)]
 pub struct Marker {
     pub x: f64,
     pub y: f64,
@@ -48,6 +51,7 @@ pub struct Marker {
 }
 
 /// One chart to draw.
+#[derive(Clone)]
 pub struct Chart {
     /// Unique on a page that inlines several charts (it names the clip path).
     pub id: String,

@@ -13,6 +13,7 @@ use crate::optimizer::sqp::IterRecord;
 use crate::output::{ground_downrange_m, ground_point_deg};
 use crate::quantity::Quantity;
 use chart::{short, Chart, LimitCurve, Marker, Series};
+use rayon::prelude::*;
 
 /// Most points drawn for one series; longer series are thinned keeping each bucket's
 /// minimum and maximum (and the first and last points), so peaks survive.
@@ -334,7 +335,8 @@ pub fn flight_svgs(
     limits: &[PathConstraint],
 ) -> Vec<(String, String)> {
     let track = Track::from_flight(&m.name, m, flight);
-    let mut out = Vec::new();
+    // Drawn in parallel below: each chart's text is its own.
+    let mut out: Vec<Chart> = Vec::new();
     let impact = impact(m, flight);
 
     let downrange: Vec<f64> = track
@@ -372,7 +374,7 @@ pub fn flight_svgs(
     c.limits = limit_curves(limits, flight, "altitude_m", &downrange, 1e-3, "km");
     c.pad_x = true;
     c.series.push(single(&m.name, pts));
-    out.push((c.id.clone(), chart::render(&c)));
+    out.push(c);
 
     let events: Vec<(f64, String)> = flight
         .events
@@ -401,12 +403,14 @@ pub fn flight_svgs(
         c.x_extent = time.to_vec();
         c.log_y = p.log;
         c.limits = limit_curves(limits, flight, p.column, time, p.factor, p.unit);
-        out.push((p.stem.to_string(), chart::render(&c)));
         if let Some(w) = &windows {
-            c.id = format!("{}{POWERED_SUFFIX}", p.stem);
-            c.caption = format!("{}: {} vs time, powered flight", m.name, p.title);
-            c.window = Some(w.clone());
-            out.push((c.id.clone(), chart::render(&c)));
+            let mut powered = c.clone();
+            powered.id = format!("{}{POWERED_SUFFIX}", p.stem);
+            powered.caption = format!("{}: {} vs time, powered flight", m.name, p.title);
+            powered.window = Some(w.clone());
+            out.extend([c, powered]);
+        } else {
+            out.push(c);
         }
     }
 
@@ -442,10 +446,12 @@ pub fn flight_svgs(
             }
             c.series.push(single(&m.name, pts));
             c.pad_x = true;
-            out.push((c.id.clone(), chart::render(&c)));
+            out.push(c);
         }
     }
-    out
+    out.par_iter()
+        .map(|c| (c.id.clone(), chart::render(c)))
+        .collect()
 }
 
 /// The one series of a single run.
