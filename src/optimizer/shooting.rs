@@ -397,9 +397,13 @@ impl Shooting {
             return Ok(Flown::Nominal(self.nominal(base)?));
         }
         let m = self.mission(x, true)?;
-        if self.adaptive && self.kept(base).is_none() {
-            // The base's nominal is not flown (yet: this is flown beside it): from launch on the
-            // reference's grid the perturbation is the flight resumed from it, to the bit.
+        if self.kept(base).is_none() {
+            // The base's nominal is not flown (yet: this is flown beside it). From launch (on
+            // an adaptive mission, on the reference's grid) the perturbation is the flight
+            // resumed from it, to the bit.
+            if !self.adaptive {
+                return Ok(Flown::Own(mission::fly_sized(&m, self.rows())));
+            }
             if let Some(r) = self.reference() {
                 return Ok(Flown::Own(mission::fly_near(&m, &r.recorded, 0)));
             }
@@ -653,12 +657,6 @@ impl Nlp for Shooting {
 
     fn evaluate_perturbed(&self, y: &[f64], base: &[f64]) -> Result<Evaluation, EvalError> {
         self.scaled(self.evaluate_physical_perturbed(&self.unscale(y), &self.unscale(base)))
-    }
-
-    /// On fixed steps, a first phase's variable (flown from launch); on adaptive steps any (flown
-    /// from launch on the reference's grid).
-    fn perturbed_alone(&self, index: usize) -> bool {
-        self.adaptive || self.alone(index)
     }
 
     fn refresh(&self, y: &[f64]) -> bool {
