@@ -8,7 +8,7 @@ use super::super::fd::{derivatives_with, Derivatives, FdError, FdKind, FdSetting
 use super::super::nlp::{evaluate_checked, EvalError, Evaluation, Nlp};
 use super::history::IterRecord;
 use super::line_search::{Accepted, LineSearch, SearchFailure};
-use super::qp::{clamp_to_bounds, damped_bfgs, inf_norm, solve_qp, Iterate, QpStep};
+use super::qp::{clamp_to_bounds, damped_bfgs, inf_norm, Iterate, QpSolvers, QpStep};
 use super::{check_input, Multipliers, SqpSettings, SqpState, SqpStatus};
 
 /// Initial l1 penalty: order one, since the problem is scaled.
@@ -43,7 +43,7 @@ const SHORT_STEPS_BEFORE_RESET: u32 = 5;
 /// What `next_iter` returns.
 type Step = Result<(SqpState, Option<KV>), Error>;
 
-/// The SQP solver (serializable for checkpoints: it owns no Clarabel solver).
+/// The SQP solver (serializable for checkpoints: its Clarabel solvers are not saved).
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Sqp {
     pub(super) settings: SqpSettings,
@@ -82,6 +82,10 @@ pub struct Sqp {
     pub(super) history: Vec<IterRecord>,
     pub(super) status: Option<SqpStatus>,
     pub(super) message: String,
+    /// The QP subproblems' solvers, kept between iterations (not checkpointed: a resumed run
+    /// builds them afresh, to the same effect).
+    #[serde(skip)]
+    pub(super) qp: QpSolvers,
 }
 
 impl Sqp {
@@ -112,6 +116,7 @@ impl Sqp {
             history: Vec::new(),
             status: None,
             message: String::new(),
+            qp: QpSolvers::default(),
         }
     }
 
@@ -204,37 +209,40 @@ impl Sqp {
     /// violated.
     fn subproblem(&mut self, cur: &Iterate) -> Result<(QpStep, bool), String> {
         let constants = (&cur.eval.eq[..], &cur.eval.ineq[..]);
-        let normal = solve_qp(
-            cur,
-            constants,
-            &self.hessian,
-            &self.lower,
-            &self.upper,
-            None,
-        )
-        .and_then(|s| {
-            let v_lin = cur.linearized_violation(&s.d);
-            if v_lin <= self.settings.feas_tol {
-                Ok(s)
-            } else {
-                Err(format!("QP leaves the linearization violated by {v_lin:e}"))
-            }
-        });
+        let normal = self
+            .qp
+            .solve(
+                cur,
+                constants,
+                &self.hessian,
+                &self.lower,
+                &self.upper,
+                None,
+            )
+            .and_then(|s| {
+                let v_lin = cur.linearized_violation(&s.d);
+                if v_lin <= self.settings.feas_tol {
+                    Ok(s)
+                } else {
+                    Err(format!("QP leaves the linearization violated by {v_lin:e}"))
+                }
+            });
         match normal {
             Ok(s) => Ok((s, false)),
             Err(normal_reason) => {
                 self.penalty = self.penalty.max(self.settings.elastic_weight);
                 let weight = Some(self.penalty);
-                solve_qp(
-                    cur,
-                    constants,
-                    &self.hessian,
-                    &self.lower,
-                    &self.upper,
-                    weight,
-                )
-                .map(|s| (s, true))
-                .map_err(|reason| format!("{normal_reason}; elastic QP: {reason}"))
+                self.qp
+                    .solve(
+                        cur,
+                        constants,
+                        &self.hessian,
+                        &self.lower,
+                        &self.upper,
+                        weight,
+                    )
+                    .map(|s| (s, true))
+                    .map_err(|reason| format!("{normal_reason}; elastic QP: {reason}"))
             }
         }
     }

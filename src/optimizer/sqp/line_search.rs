@@ -7,7 +7,7 @@ use nalgebra::{DMatrix, DVector};
 use super::super::fd::{neighbours_ahead, Derivatives, FdError};
 use super::super::nlp::{evaluate_checked, EvalError, Evaluation, Nlp};
 use super::driver::Sqp;
-use super::qp::{clamp_to_bounds, solve_qp, Iterate};
+use super::qp::{clamp_to_bounds, Iterate};
 
 impl Sqp {
     pub(super) fn merit(&self, eval: &Evaluation) -> f64 {
@@ -276,7 +276,7 @@ impl Sqp {
         };
         let c_eq = shift(&full.eq, &cur.deriv.jac_eq);
         let c_in = shift(&full.ineq, &cur.deriv.jac_in);
-        let Ok(qp) = solve_qp(
+        let Ok(qp) = self.qp.solve(
             cur,
             (&c_eq, &c_in),
             &self.hessian,
