@@ -9,7 +9,7 @@ use nalgebra::{DMatrix, DVector};
 use super::super::fd::{neighbours_ahead, Derivatives, FdError};
 use super::super::nlp::{evaluate_checked, EvalError, Evaluation, Nlp};
 use super::driver::Sqp;
-use super::qp::{clamp_to_bounds, solve_qp, Iterate};
+use super::qp::{clamp_to_bounds, Iterate};
 use super::Timing;
 
 impl Sqp {
@@ -284,7 +284,7 @@ impl Sqp {
         let c_eq = shift(&full.eq, &cur.deriv.jac_eq);
         let c_in = shift(&full.ineq, &cur.deriv.jac_in);
         let start = Instant::now();
-        let qp = solve_qp(
+        let qp = self.qp.solve(
             cur,
             (&c_eq, &c_in),
             &self.hessian,
