@@ -365,9 +365,9 @@ fn longest_first<T: Send>(costs: &[f64], f: impl Fn(usize) -> T + Sync) -> Vec<T
         .collect()
 }
 
-/// The first `count` neighbours the derivatives at `x` would start (the costliest) of those
-/// that need no evaluation at `x` ([`Nlp::perturbed_alone`]), evaluated in parallel;
-/// [`derivatives_with`] takes them instead of evaluating them again.
+/// The first `count` neighbours the derivatives at `x` would start (the costliest), evaluated
+/// in parallel, before or beside `x` itself; [`derivatives_with`] takes them instead of
+/// evaluating them again.
 pub fn neighbours_ahead<P: Nlp + ?Sized>(
     problem: &P,
     x: &[f64],
@@ -379,10 +379,7 @@ pub fn neighbours_ahead<P: Nlp + ?Sized>(
     if settings.validate(x.len()).is_err() || lower.len() != x.len() || upper.len() != x.len() {
         return Vec::new();
     }
-    let all: Vec<(usize, f64)> = tasks(&stencils(x, lower, upper, settings))
-        .into_iter()
-        .filter(|&(i, _)| problem.perturbed_alone(i))
-        .collect();
+    let all = tasks(&stencils(x, lower, upper, settings));
     let cost: Vec<f64> = all
         .iter()
         .map(|&(i, _)| problem.neighbour_cost(i))

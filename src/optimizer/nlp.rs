@@ -16,7 +16,8 @@ pub trait Nlp: Sync {
     fn evaluate(&self, x: &[f64]) -> Result<Evaluation, EvalError>;
     /// The values at `x`, a finite difference's perturbation of `base` (the point whose
     /// derivatives are formed): a model may compute them on the discretization it chose at
-    /// `base`, so that the differences are those of one smooth function.
+    /// `base`, so that the differences are those of one smooth function. It may be called
+    /// before `base` itself is evaluated, beside it (neighbours flown ahead of a trial).
     fn evaluate_perturbed(&self, x: &[f64], base: &[f64]) -> Result<Evaluation, EvalError> {
         let _ = base;
         self.evaluate(x)
@@ -31,12 +32,6 @@ pub trait Nlp: Sync {
     /// Takes the discretization [`Nlp::refresh`] chose at `x` (a resumed run's).
     fn discretize_at(&self, x: &[f64]) {
         let _ = x;
-    }
-    /// Whether a perturbation moving variable `index` may be evaluated before its base point
-    /// is (it does not use the base's evaluation): such neighbours are flown ahead.
-    fn perturbed_alone(&self, index: usize) -> bool {
-        let _ = index;
-        true
     }
     /// Estimated cost of a perturbation of the last evaluated point that moves variable
     /// `index`, relative to a whole evaluation: finite differences start the costliest first.
@@ -70,9 +65,6 @@ impl<T: Nlp + ?Sized> Nlp for &T {
     }
     fn discretize_at(&self, x: &[f64]) {
         (**self).discretize_at(x)
-    }
-    fn perturbed_alone(&self, index: usize) -> bool {
-        (**self).perturbed_alone(index)
     }
     fn neighbour_cost(&self, index: usize) -> f64 {
         (**self).neighbour_cost(index)
