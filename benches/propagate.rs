@@ -90,6 +90,45 @@ fn bench_fly_replayed(c: &mut Criterion) {
     group.finish();
 }
 
+/// Eight flights as a derivative pass flies them, on 1 and on 2 threads: the ratio is what the
+/// machine gives two flights side by side, the ceiling of an optimization's speed-up.
+fn bench_fly_eight(c: &mut Criterion) {
+    use rayon::prelude::*;
+    let mut group = c.benchmark_group("fly_eight");
+    group
+        .sample_size(10)
+        .warm_up_time(Duration::from_secs(1))
+        .measurement_time(Duration::from_secs(5));
+    for name in [
+        "delta_iii_dp.toml",
+        "minotaur_v_mto_dp.toml",
+        "orbit_raise.toml",
+    ] {
+        let p = load(name);
+        let s = Shooting::new(&p.mission, p.formulation.as_ref().expect("[optimize]"))
+            .expect("the start flies");
+        let m = s.mission(&s.initial(), true).expect("the start's mission");
+        let grid = mission::fly_recording(&m, 0);
+        for threads in [1, 2] {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .expect("a pool");
+            group.bench_function(format!("{name}/threads_{threads}"), |b| {
+                b.iter(|| {
+                    pool.install(|| {
+                        (0..8)
+                            .into_par_iter()
+                            .map(|_| mission::fly_replaying(black_box(&m), &grid, 0))
+                            .collect::<Vec<_>>()
+                    })
+                })
+            });
+        }
+    }
+    group.finish();
+}
+
 /// The Minotaur stage 1 right-hand side (US 1976 air, Mach table, thrust with back-pressure,
 /// gravity turn) at every integrator step of the first 60 s of the flight.
 fn bench_rhs(c: &mut Criterion) {
@@ -211,6 +250,7 @@ criterion_group!(
     benches,
     bench_fly,
     bench_fly_replayed,
+    bench_fly_eight,
     bench_rhs,
     bench_gradient,
     bench_optimize
