@@ -6,7 +6,8 @@ alike; prints the Markdown table of results/BENCHMARKS.md's first section.
     git archive <old commit> problems | tar -x -C /tmp/old_tree   # and build its binary
     python3 benches/goals_before_after.py /tmp/old_ascent /tmp/old_tree
 
-REPS (default 7) sets the repetitions. A file the old tree does not have is run "after" only.
+REPS (default 7) sets the repetitions; ALL=1 runs every shipped optimization, not only the goal
+problems. A file the old tree does not have is run "after" only.
 """
 import json, os, statistics, subprocess, sys, tempfile
 from pathlib import Path
@@ -17,6 +18,11 @@ new_bin = str(here / "target/release/ascent")
 reps = int(os.environ.get("REPS", "7"))
 names = ["delta_iii_dp", "minotaur_v_mto_dp", "orbit_raise_dp", "orbit_raise_polynomial",
          "delta_iii", "flat_earth_linear_tangent_law", "minotaur_v_mto"]
+if os.environ.get("ALL"):
+    # Every shipped optimization.
+    names = sorted(str(p.relative_to(here / "problems"))[:-5]
+                   for p in (here / "problems").rglob("*.toml")
+                   if "\n[optimize]" in "\n" + p.read_text())
 cases = []
 for n in names:
     old = old_tree / "problems" / f"{n}.toml"
