@@ -375,6 +375,21 @@ fn unsorted_tables() {
 }
 
 #[test]
+fn a_misspelt_choice_inside_a_tagged_table_names_its_key() {
+    // serde reports an unknown variant of a key inside a steering table (chosen by its `law`)
+    // at the table's header; the message must name the key and its own line.
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/minuteman3_stage1.toml");
+    let text = std::fs::read_to_string(path).unwrap();
+    let first = text.find("interpolation = \"cubic\"").unwrap();
+    let mut bad = text.clone();
+    bad.replace_range(
+        first..first + "interpolation = \"cubic\"".len(),
+        "interpolation = \"RISING\"",
+    );
+    refused(&bad, Some("phases[0].steering.interpolation"), "\"RISING\"");
+}
+
+#[test]
 fn a_polynomial_through_too_many_knots_is_refused() {
     // Nine knots: the polynomial through them would oscillate between them (Runge).
     let nine = "steering = { law = \"pitch_table\", interpolation = \"polynomial\", \

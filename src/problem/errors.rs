@@ -190,12 +190,14 @@ pub(crate) fn deserialize_error(source: &str, file: &str, e: &toml::de::Error) -
             _ => message,
         };
     }
-    // In a table chosen by a tag (`kind`, `law`) serde reports a wrong type at the table: find
-    // the key inside it whose value has the type it names.
-    if let Some(found) = message
+    // In a table chosen by a tag (`kind`, `law`) serde reports a wrong type, or a string that
+    // names no variant, at the table: find the key inside it whose value it names.
+    let found = message
         .strip_prefix("invalid type: ")
         .and_then(|m| m.split(", expected").next())
-    {
+        .map(str::to_string)
+        .or_else(|| quoted("unknown variant `").map(|v| format!("string {v:?}")));
+    if let Some(found) = found.as_deref() {
         let table_at = |k: &str| value_at(k)?.as_table().map(|t| (k.to_string(), t));
         // serde may place it at another key of the tagged table: then search that table.
         let parent = key.rfind(['.', '[']).map(|i| &key[..i]);
