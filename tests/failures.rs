@@ -118,6 +118,30 @@ fn the_pad_turns_with_the_earth_and_only_a_vehicle_at_rest_on_it_is_held() {
 }
 
 #[test]
+fn a_vehicle_held_on_the_pad_of_an_oblate_earth_stays_at_the_pads_altitude() {
+    // The pad moves with the earth along the flight plane: due east from 37.84 deg the plane's
+    // latitude falls, and WGS-84's surface radius under it grows (by up to 21 km from pole to
+    // equator). Held for 20,000 s (the pad 7,300 km along the plane), the vehicle keeps the
+    // pad's altitude instead of sinking into the ground that rises under it.
+    let oblate = pad(5000.0, true)
+        .replace(
+            "model = \"spherical\"\nradius_m = 6378137.0",
+            "model = \"wgs84\"",
+        )
+        .replace("rotation_rad_s = 0.0", "rotation_rad_s = 7.292115e-5")
+        .replace(
+            "latitude_deg = 0.0",
+            "latitude_deg = 37.84\naltitude_m = 5.0\nazimuth_deg = 90.0",
+        )
+        .replace("propellant_mass_kg = 500.0", "propellant_mass_kg = 50000.0")
+        .replace("time_s = 60.0", "time_s = 20000.0");
+    let s = assert_failed(&oblate, "no_liftoff");
+    assert_eq!(s["final"]["time_s"], 20000.0);
+    let h = s["final"]["altitude_m"].as_f64().unwrap();
+    assert!((h - 5.0).abs() < 1e-6, "altitude {h} m");
+}
+
+#[test]
 fn a_vehicle_held_on_the_pad_lifts_off_when_its_thrust_exceeds_its_weight() {
     // 12 kN against 1,500 kg: it lifts when the mass has fallen to T / g(R) with
     // g(R) = mu / R^2, burning T / (g0 Isp) kg/s from t = 0.

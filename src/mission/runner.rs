@@ -537,15 +537,17 @@ impl<'m> Runner<'m> {
                     }
                     EndKind::TimeLimit => {
                         let reason = format!(
-                            "reached the time limit of {} s{}",
+                            "reached the time limit of {} s{}{}",
                             m.max_time_s,
+                            self.held_note(),
                             self.waiting_for()
                         );
                         return self.stop(Status::TimeLimit, reason);
                     }
                     EndKind::PhaseLimit(d) => {
                         let reason = format!(
-                            "the phase ran its max_duration_s of {d} s{}",
+                            "the phase ran its max_duration_s of {d} s{}{}",
+                            self.held_note(),
                             self.waiting_for()
                         );
                         return self.stop(Status::TimeLimit, reason);
@@ -640,6 +642,17 @@ impl<'m> Runner<'m> {
         })
     }
 
+    /// ", the vehicle held on the pad since ignition at t0 (its thrust never above its
+    /// weight)", while it is; else nothing.
+    fn held_note(&self) -> String {
+        self.s.held_since_s.map_or_else(String::new, |t0| {
+            format!(
+                ", the {:.1} kg vehicle held on the pad since ignition at t = {t0:.3} s (its thrust never above its weight)",
+                self.s.x.mass_kg
+            )
+        })
+    }
+
     /// Hold the vehicle on the pad, burning propellant, until its thrust exceeds its weight
     /// (the vertical acceleration turns positive) or `t_end`. Only the mass and the pad's
     /// motion with the earth change. True when it lifted off.
@@ -647,11 +660,25 @@ impl<'m> Runner<'m> {
         let mut steps = self.next_steps();
         let (t0, x0) = (self.s.t, self.s.x);
         let seg = self.segment();
-        let held = |y: &[f64; 2]| State {
-            vr_m_s: 0.0,
-            mass_kg: y[0],
-            nu_rad: y[1],
-            ..x0
+        // The pad moves with the earth along the flight plane; over an oblate earth the surface
+        // under it rises and falls with latitude, and the held vehicle with it: its altitude is
+        // kept, and its speed is the pad's at its radius, omega r cos i (on a sphere, x0's radius
+        // and speed to the bit).
+        let (env, frame) = (&self.m.env, self.m.env.frame());
+        let surface = |nu: f64| {
+            env.earth
+                .surface_radius_from_sin(frame.geometry(nu).sin_lat)
+        };
+        let surface0 = surface(x0.nu_rad);
+        let held = |y: &[f64; 2]| {
+            let r_m = x0.r_m + (surface(y[1]) - surface0);
+            State {
+                r_m,
+                vr_m_s: 0.0,
+                vv_m_s: x0.vv_m_s * (r_m / x0.r_m),
+                mass_kg: y[0],
+                nu_rad: y[1],
+            }
         };
         let rhs = |t: f64, y: &[f64; 2]| {
             let d = seg.rhs(t, &held(y));
