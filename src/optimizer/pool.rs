@@ -58,19 +58,36 @@ mod tests {
 
     #[test]
     fn runs_on_a_pool_of_its_own_from_outside_and_on_the_current_pool_inside() {
-        let outside = std::thread::spawn(|| {
-            run_alone(|| (rayon::current_thread_index(), rayon::current_num_threads()))
+        let name = || std::thread::current().name().map(str::to_string);
+        let outside = std::thread::spawn(move || {
+            let threads = rayon::current_num_threads();
+            (
+                threads,
+                run_alone(move || (name(), rayon::current_num_threads())),
+            )
         })
         .join()
         .unwrap();
-        assert!(outside.0.is_some(), "on a pool thread");
-        assert_eq!(outside.1, rayon::current_num_threads());
+        let (threads, (thread, count)) = outside;
+        assert_eq!(count, threads);
+        if threads > 1 {
+            assert!(
+                thread.is_some_and(|n| n.starts_with("ascent-")),
+                "on its own pool"
+            );
+        }
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(3)
+            .thread_name(|i| format!("outer-{i}"))
             .build()
             .unwrap();
-        let inside = pool.install(|| run_alone(rayon::current_num_threads));
-        assert_eq!(inside, 3);
+        let (thread, count) =
+            pool.install(|| run_alone(move || (name(), rayon::current_num_threads())));
+        assert_eq!(count, 3);
+        assert!(
+            thread.is_some_and(|n| n.starts_with("outer-")),
+            "on the current pool"
+        );
     }
 
     #[test]
