@@ -79,6 +79,10 @@ pub struct Sqp {
     /// The last line search accepted a backtracked step (it guides what is flown ahead).
     #[serde(skip)]
     pub(super) backtracked: bool,
+    /// The last line search accepted a second-order correction (it guides what is flown
+    /// beside the next one).
+    #[serde(skip)]
+    pub(super) corrected: bool,
     /// Where this process's time went.
     #[serde(skip)]
     pub(super) timing: Timing,
@@ -118,6 +122,7 @@ impl Sqp {
             discretized_at: None,
             ahead: Vec::new(),
             backtracked: false,
+            corrected: false,
             timing: Timing::default(),
             history: Vec::new(),
             status: None,

@@ -41,6 +41,7 @@ impl Sqp {
         let (merit0, slope) = (search.merit0, search.slope);
         let spare = rayon::current_num_threads() > 1;
         let guess = std::mem::take(&mut self.backtracked) && spare;
+        let correct_again = std::mem::take(&mut self.corrected);
         let mut alpha = 1.0;
         let mut last_failure: Option<String> = None;
         let mut rejected = Rejections::default();
@@ -119,7 +120,10 @@ impl Sqp {
                 Judged::Next(next) => next,
             };
             if alpha == 1.0 && search.second_order_correction {
-                let beside = spare
+                // After a search that took its correction, the correction's neighbours are
+                // flown beside it (its derivatives if it is taken again), else the backtracked
+                // step.
+                let beside = (spare && !correct_again)
                     .then(|| self.step_after_flown(search, next, &flown))
                     .flatten();
                 let xb = beside.map(|b| self.trial_point(cur, search.d, b));
@@ -127,6 +131,7 @@ impl Sqp {
                 if let Some((x, eval, merit)) = corrected {
                     match self.settle(problem, &x, eval, merit)? {
                         Settled::Formed(eval, merit, deriv) => {
+                            self.corrected = true;
                             return Ok(Ok(Accepted {
                                 x,
                                 eval,
@@ -134,7 +139,7 @@ impl Sqp {
                                 merit,
                                 alpha,
                                 corrected: true,
-                            }))
+                            }));
                         }
                         Settled::NotFlown(e) => {
                             last_failure =
