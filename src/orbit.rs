@@ -70,6 +70,12 @@ pub fn shape(mu: f64, r: f64, vr: f64, vv: f64) -> Shape {
     }
 }
 
+/// Period T = 2 pi sqrt(a^3 / mu) of an ellipse of semi-major axis `a_m` (Kepler's third law);
+/// `None` for an open orbit (a <= 0 or infinite).
+pub fn period(mu: f64, a_m: f64) -> Option<f64> {
+    (a_m > 0.0 && a_m.is_finite()).then(|| 2.0 * PI * (a_m.powi(3) / mu).sqrt())
+}
+
 /// p = h^2 / mu with h = r Vv.
 fn semi_latus_rectum(mu: f64, r: f64, vv: f64) -> f64 {
     let h = r * vv;
@@ -109,6 +115,16 @@ mod tests {
     use super::*;
 
     const MU: f64 = 3.986004418e14;
+
+    #[test]
+    fn the_geostationary_orbit_takes_one_sidereal_day() {
+        // a = 42,164.17 km (the geostationary radius) against 86,164.09 s, the sidereal day
+        // (IERS); a parabola or hyperbola has no period.
+        let t = period(MU, 42_164.17e3).unwrap();
+        assert!((t - 86_164.09).abs() < 0.05, "{t} s");
+        assert_eq!(period(MU, -7.0e6), None);
+        assert_eq!(period(MU, f64::INFINITY), None);
+    }
 
     #[test]
     fn round_trip_through_elements() {

@@ -78,10 +78,9 @@ impl Quantity {
     pub fn wrap_range(self, p: &Point, mu: f64) -> Option<f64> {
         match self {
             // The point's elements, kept: its value needed them.
-            Quantity::TimeToApogee => Some(match p.orbit().a_m {
-                a if a > 0.0 => 2.0 * std::f64::consts::PI * (a.powi(3) / mu).sqrt(),
-                _ => f64::INFINITY,
-            }),
+            Quantity::TimeToApogee => {
+                Some(crate::orbit::period(mu, p.orbit().a_m).unwrap_or(f64::INFINITY))
+            }
             Quantity::TrueAnomaly => Some(360.0),
             _ => None,
         }

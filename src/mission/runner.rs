@@ -600,8 +600,7 @@ impl<'m> Runner<'m> {
     fn orbital_period(&self) -> Option<f64> {
         let mu = self.m.env.earth.mu_m3_s2;
         let x = &self.s.x;
-        let a = crate::orbit::elements(mu, x.r_m, x.vr_m_s, x.vv_m_s).a_m;
-        (a > 0.0 && a.is_finite()).then(|| 2.0 * std::f64::consts::PI * (a.powi(3) / mu).sqrt())
+        crate::orbit::period(mu, crate::orbit::shape(mu, x.r_m, x.vr_m_s, x.vv_m_s).a_m)
     }
 
     /// On or below the impact altitude, a vehicle that neither rises nor accelerates upward stays

@@ -73,21 +73,22 @@ const KS_RHO: f64 = 50.0;
 /// max g + ln(sum w exp(rho (g - max g))) / rho (Kreisselmeier & Steinhauser 1979): smooth
 /// where the largest sample changes, never below the largest of weight 1; -1 (inactive)
 /// without samples.
-fn ks_max(samples: &[(f64, f64)], rho: f64) -> f64 {
-    if samples.iter().any(|(g, _)| g.is_nan()) {
+fn ks_max(samples: impl Iterator<Item = (f64, f64)> + Clone, rho: f64) -> f64 {
+    if samples.clone().any(|(g, _)| g.is_nan()) {
         return f64::NAN;
     }
     let top = samples
-        .iter()
-        .map(|&(g, _)| g)
+        .clone()
+        .map(|(g, _)| g)
         .fold(f64::NEG_INFINITY, f64::max);
     if !top.is_finite() {
-        return if samples.is_empty() { -1.0 } else { top };
+        return if samples.clone().next().is_none() {
+            -1.0
+        } else {
+            top
+        };
     }
-    let sum: f64 = samples
-        .iter()
-        .map(|&(g, w)| w * (rho * (g - top)).exp())
-        .sum();
+    let sum: f64 = samples.map(|(g, w)| w * (rho * (g - top)).exp()).sum();
     top + sum.ln() / rho
 }
 
@@ -105,19 +106,26 @@ fn window_weight(s: f64, j: usize, n: usize) -> f64 {
 fn windowed_ks(samples: &[(f64, f64)], times: &[f64], n: usize) -> Vec<f64> {
     let (first, last) = match (times.first(), times.last()) {
         (Some(&a), Some(&b)) => (a, b),
-        _ => return vec![ks_max(&[], KS_RHO); n],
+        _ => return vec![ks_max(std::iter::empty(), KS_RHO); n],
     };
     let span = last - first;
-    let share = |t: f64| if span > 0.0 { (t - first) / span } else { 0.0 };
+    let shares: Vec<f64> = times
+        .iter()
+        .map(|&t| if span > 0.0 { (t - first) / span } else { 0.0 })
+        .collect();
+    let width = 1.0 / n as f64;
     (0..n)
         .map(|j| {
-            let window: Vec<(f64, f64)> = samples
+            // Only the samples near window j can weigh in it (the shares rise with time): the
+            // others' weights are 0, left out by the filter as they would be.
+            let near = shares.partition_point(|&s| s < (j as f64 - 0.5) * width)
+                ..shares.partition_point(|&s| s <= (j as f64 + 1.5) * width);
+            let window = samples[near.clone()]
                 .iter()
-                .zip(times)
-                .map(|(&(g, w), &t)| (g, w * window_weight(share(t), j, n)))
-                .filter(|&(_, w)| w > 0.0)
-                .collect();
-            ks_max(&window, KS_RHO)
+                .zip(&shares[near])
+                .map(move |(&(g, w), &s)| (g, w * window_weight(s, j, n)))
+                .filter(|&(_, w)| w > 0.0);
+            ks_max(window, KS_RHO)
         })
         .collect()
 }
@@ -494,7 +502,7 @@ impl Shooting {
             }
             for k in path_phases(c, self.phases) {
                 if c.windows == 1 {
-                    ineq.push(ks_max(&samples[k], KS_RHO));
+                    ineq.push(ks_max(samples[k].iter().copied(), KS_RHO));
                 } else {
                     ineq.extend(windowed_ks(&samples[k], &times[k], c.windows));
                 }
@@ -724,7 +732,7 @@ mod tests {
         // Steinhauser): over fewer samples per window the bound is tighter.
         let (samples, times) = hump(31.0, 60.0);
         let top = samples.iter().map(|s| s.0).fold(f64::MIN, f64::max);
-        let one = ks_max(&samples, KS_RHO);
+        let one = ks_max(samples.iter().copied(), KS_RHO);
         let eight = windowed_ks(&samples, &times, 8);
         let worst = eight.iter().copied().fold(f64::MIN, f64::max);
         let n = samples.len() as f64;
@@ -739,7 +747,7 @@ mod tests {
         // A window sums a subset of the phase's terms at weights at most theirs.
         for peak in [0.0, 7.3, 31.0, 59.9] {
             let (samples, times) = hump(peak, 60.2);
-            let one = ks_max(&samples, KS_RHO);
+            let one = ks_max(samples.iter().copied(), KS_RHO);
             for n in [2, 5, 16] {
                 let windows = windowed_ks(&samples, &times, n);
                 for (j, &e) in windows.iter().enumerate() {
