@@ -663,11 +663,8 @@ impl<'m> Runner<'m> {
         // under it rises and falls with latitude, and the held vehicle with it: its altitude is
         // kept, and its speed is the pad's at its radius, omega r cos i (on a sphere, x0's radius
         // and speed to the bit).
-        let (env, frame) = (&self.m.env, self.m.env.frame());
-        let surface = |nu: f64| {
-            env.earth
-                .surface_radius_from_sin(frame.geometry(nu).sin_lat)
-        };
+        let earth = &self.m.env.earth;
+        let surface = |nu: f64| earth.surface_radius_from_sin(seg.frame().geometry(nu).sin_lat);
         let surface0 = surface(x0.nu_rad);
         let held = |y: &[f64; 2]| {
             let r_m = x0.r_m + (surface(y[1]) - surface0);
