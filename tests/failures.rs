@@ -330,6 +330,13 @@ fn inputs_that_would_take_unbounded_work_are_refused_at_load() {
     let text = std::fs::read_to_string(path).unwrap();
     for (from, to, key) in [
         ("\nstep_s = 0.5", "\nstep_s = 1e-300", "integrator.step_s"),
+        // A coast's one step longer than the flight's time limit (1e7 s): its garbage state sent
+        // the optimization's flights on for millions of steps each.
+        (
+            "integrator = { step_s = 5.0 }",
+            "integrator = { step_s = 1e308 }",
+            "phases[6].integrator.step_s",
+        ),
         (
             "interval_s = 10.0",
             "interval_s = 1e-9",

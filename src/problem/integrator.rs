@@ -29,6 +29,9 @@ pub struct IntegratorConfig {
 /// limit allows.
 const MIN_STEP_S: f64 = 1e-6;
 
+/// The flight's time limit when the file gives none (s).
+const DEFAULT_MAX_TIME_S: f64 = 1.0e7;
+
 /// The integrator a file gets when it names none: Dormand-Prince 5(4) with these relative and
 /// absolute tolerances and largest step (s).
 const DEFAULT_DORMAND_PRINCE: (f64, f64, f64) = (1e-10, 1e-10, 10.0);
@@ -46,9 +49,17 @@ impl IntegratorConfig {
             event_time_tol_s: 1e-9,
             first_step_s: None,
         };
-        let settings = self.merge("integrator", &defaults)?;
-        let max_time = positive("integrator.max_time_s", self.max_time_s.unwrap_or(1.0e7))?;
+        let max_time = self.max_time()?;
+        let settings = self.merge("integrator", &defaults, max_time)?;
         Ok((settings, max_time))
+    }
+
+    /// The flight's time limit (s), from the top-level [integrator].
+    fn max_time(&self) -> Result<f64, Invalid> {
+        positive(
+            "integrator.max_time_s",
+            self.max_time_s.unwrap_or(DEFAULT_MAX_TIME_S),
+        )
     }
 
     /// A phase's settings: the global ones with this phase's keys replaced.
@@ -74,10 +85,10 @@ impl IntegratorConfig {
             max_steps: None,
             max_time_s: None,
         };
-        merged.merge(key, base)
+        merged.merge(key, base, global.max_time()?)
     }
 
-    fn merge(&self, key: &str, base: &Settings) -> Result<Settings, Invalid> {
+    fn merge(&self, key: &str, base: &Settings, max_time_s: f64) -> Result<Settings, Invalid> {
         let k = |f: &str| format!("{key}.{f}");
         let method = match self.method {
             Some(MethodName::Rk4) | Some(MethodName::Trapezoidal) => {
@@ -90,6 +101,15 @@ impl IntegratorConfig {
                     return Err(invalid(
                         k("step_s"),
                         format!("must be at least {MIN_STEP_S:e} s, got {step:e}"),
+                    ));
+                }
+                // One step longer than the whole flight may last integrates nothing it flies.
+                if step > max_time_s {
+                    return Err(invalid(
+                        k("step_s"),
+                        format!(
+                            "must not exceed the flight's time limit integrator.max_time_s = {max_time_s:e} s, got {step:e}"
+                        ),
                     ));
                 }
                 if self.method == Some(MethodName::Rk4) {
