@@ -18,16 +18,23 @@ use std::sync::atomic::{AtomicBool, Ordering};
 pub fn run_alone<R: Send>(f: impl FnOnce() -> R + Send) -> R {
     let threads = rayon::current_num_threads();
     if threads > 1 && rayon::current_thread_index().is_none() {
-        if let Ok(pool) = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .thread_name(|i| format!("ascent-{i}"))
-            .build()
-        {
-            return pool.install(|| with_busy_helpers(f));
-        }
+        return on_own_pool(threads, f);
     }
     // On a thread of the pool, whose parallel work then needs no hand-over from outside it.
     rayon::scope(|_| f())
+}
+
+/// `f` on a new pool of `threads` threads whose other threads look for its work until it
+/// returns (or, if the pool cannot be built, here).
+fn on_own_pool<R: Send>(threads: usize, f: impl FnOnce() -> R + Send) -> R {
+    match rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .thread_name(|i| format!("ascent-{i}"))
+        .build()
+    {
+        Ok(pool) => pool.install(|| with_busy_helpers(f)),
+        Err(_) => f(),
+    }
 }
 
 /// `f` on this worker while every other worker of its pool runs the pool's pending work until
@@ -46,10 +53,19 @@ fn with_busy_helpers<R: Send>(f: impl FnOnce() -> R + Send) -> R {
                 }
             }
         });
-        let value = f();
-        done.store(true, Ordering::Release);
-        value
+        // Set when `f` returns or unwinds: a panic in `f` must not leave the helpers looking
+        // for work for ever, which would keep the scope, and the process, from ending.
+        let _finished = SetOnDrop(&done);
+        f()
     })
+}
+
+struct SetOnDrop<'a>(&'a AtomicBool);
+
+impl Drop for SetOnDrop<'_> {
+    fn drop(&mut self) {
+        self.0.store(true, Ordering::Release);
+    }
 }
 
 #[cfg(test)]
@@ -88,6 +104,28 @@ mod tests {
             thread.is_some_and(|n| n.starts_with("outer-")),
             "on the current pool"
         );
+    }
+
+    #[test]
+    fn a_panic_inside_reaches_the_caller_instead_of_hanging() {
+        // Before the helpers were told on unwinding, they looked for work for ever and the
+        // scope never returned.
+        let (sent, received) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            let outcome = std::panic::catch_unwind(|| {
+                on_own_pool(2, || {
+                    use rayon::prelude::*;
+                    (0..4u32)
+                        .into_par_iter()
+                        .for_each(|i| assert_ne!(i, 3, "task 3 fails"));
+                })
+            });
+            let _ = sent.send(outcome.is_err());
+        });
+        let panicked = received
+            .recv_timeout(std::time::Duration::from_secs(20))
+            .expect("the panic ended the run within 20 s");
+        assert!(panicked, "the panic reached the caller");
     }
 
     #[test]
