@@ -223,7 +223,9 @@ impl Shooting {
         if shooting.adaptive {
             shooting.knot_start = knot_starts(&shooting.start);
         }
-        let x0 = shooting.initial();
+        // The start as the SQP evaluates it, scaled and back (not always x0 to the bit), so that
+        // its first evaluation is the flight kept here.
+        let x0 = shooting.unscale(&shooting.scale(&shooting.initial()));
         let does_not_fly =
             |e| ShootingError::Flight(format!("the starting design does not fly: {e}"));
         if shooting.adaptive {
@@ -709,6 +711,27 @@ mod tests {
             .map(|g| (g, 1.0))
             .collect();
         (g, times)
+    }
+
+    #[test]
+    fn the_start_the_sqp_evaluates_first_is_the_flight_kept_at_setup() {
+        // orbit_transfer's 107.0685 s over its scale of 100 s comes back 1 ulp off: the start
+        // was flown a second time.
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/problems/templates/orbit_transfer.toml"
+        );
+        let p = crate::problem::load(std::path::Path::new(path)).expect("the template loads");
+        let s = Shooting::new(&p.mission, p.formulation.as_ref().expect("[optimize]")).unwrap();
+        let round_trip = s.unscale(&s.scale(&s.initial()));
+        assert!(
+            !same_point(&round_trip, &s.initial()),
+            "the file still shows the round-off"
+        );
+        let kept = || s.nominals.lock().unwrap().len();
+        assert_eq!(kept(), 1);
+        Nlp::evaluate(&s, &s.scale(&s.initial())).expect("the start flies");
+        assert_eq!(kept(), 1, "flown once");
     }
 
     #[test]
