@@ -11,6 +11,7 @@ pub mod sqp;
 
 use crate::mission::{self, Flight, Mission};
 use formulation::Formulation;
+use nlp::Nlp;
 use shooting::{Shooting, ShootingError};
 use sqp::{IterRecord, ProgressFn, SqpResult, SqpSettings, SqpStatus};
 
@@ -95,7 +96,14 @@ pub fn optimize(
 ) -> Result<Optimum, OptimizeError> {
     let start = std::time::Instant::now();
     let f = started_from(formulation, options.start.as_deref());
-    let shooting = Shooting::new(mission, &f)?;
+    // Spare threads fly the start's first neighbours beside it.
+    let spare = rayon::current_num_threads().saturating_sub(1);
+    let neighbours = (spare > 0).then_some(|s: &Shooting| {
+        let (lower, upper) = Nlp::bounds(s);
+        let y0 = s.scale(&s.initial());
+        fd::neighbours_ahead(s, &y0, &lower, &upper, &sqp_settings(s).fd, spare)
+    });
+    let (shooting, ahead) = Shooting::new_beside(mission, &f, neighbours)?;
     let setup_s = start.elapsed().as_secs_f64();
     let mut settings = sqp_settings(&shooting);
     settings.checkpoint = options.checkpoint_dir.map(|d| sqp::CheckpointSettings {
@@ -105,7 +113,8 @@ pub fn optimize(
         key: options.checkpoint_key,
     });
     let y0 = shooting.scale(&shooting.initial());
-    let result = sqp::solve(&shooting, &y0, &settings, options.progress)?;
+    let ahead = ahead.unwrap_or_default();
+    let result = sqp::solve_from(&shooting, &y0, &settings, options.progress, ahead)?;
     let design = shooting.unscale(&result.x);
     // Fly the final design with the file's own output sampling.
     let flying = std::time::Instant::now();

@@ -203,6 +203,17 @@ fn path_phases(c: &PathConstraint, phases: usize) -> Vec<usize> {
 impl Shooting {
     /// Settle the starting design on `mission` and fly it once (for the default objective scale).
     pub fn new(mission: &Mission, f: &Formulation) -> Result<Shooting, ShootingError> {
+        Ok(Self::new_beside(mission, f, None::<fn(&Shooting)>)?.0)
+    }
+
+    /// [`Shooting::new`], running `beside` alongside the start's flight when the objective's
+    /// scale does not wait on that flight (given in the file, or a design value's), with what it
+    /// returned; else after the start, without running it.
+    pub fn new_beside<T: Send>(
+        mission: &Mission,
+        f: &Formulation,
+        beside: Option<impl FnOnce(&Shooting) -> T + Send>,
+    ) -> Result<(Shooting, Option<T>), ShootingError> {
         let start = f.design.start(mission)?;
         let mut shooting = Shooting {
             start,
@@ -231,9 +242,20 @@ impl Shooting {
         if shooting.adaptive {
             shooting.discretize(&x0).map_err(does_not_fly)?;
         }
+        let known = match f.objective.target {
+            _ if f.objective.scale.is_some() => f.objective.scale,
+            ObjectiveTarget::Design(i) => Some(x0[i].abs().max(1e-9)),
+            _ => None,
+        };
+        if let (Some(scale), Some(beside)) = (known, beside) {
+            shooting.objective_scale = scale;
+            let (flown, t) = rayon::join(|| shooting.evaluate_physical(&x0), || beside(&shooting));
+            flown.map_err(does_not_fly)?;
+            return Ok((shooting, Some(t)));
+        }
         let (f0, _, _) = shooting.evaluate_physical(&x0).map_err(does_not_fly)?;
-        shooting.objective_scale = f.objective.scale.unwrap_or(f0.abs().max(1e-9));
-        Ok(shooting)
+        shooting.objective_scale = known.unwrap_or(f0.abs().max(1e-9));
+        Ok((shooting, None))
     }
 
     pub fn initial(&self) -> Vec<f64> {

@@ -31,7 +31,7 @@ use argmin::core::observers::ObserverMode;
 use argmin::core::{Executor, IterState, State};
 use serde::{Deserialize, Serialize};
 
-use super::fd::FdSettings;
+use super::fd::{FdSettings, Neighbour};
 use super::nlp::Nlp;
 use checkpoint::ResumableCheckpoint;
 
@@ -332,8 +332,20 @@ pub fn solve<P: Nlp + ?Sized>(
     settings: &SqpSettings,
     progress: Option<ProgressFn>,
 ) -> Result<SqpResult, SqpError> {
+    solve_from(problem, x0, settings, progress, Vec::new())
+}
+
+/// [`solve`], taking the neighbours of `x0` in `ahead` (from
+/// [`neighbours_ahead`](super::fd::neighbours_ahead)) instead of evaluating them again.
+pub fn solve_from<P: Nlp + ?Sized>(
+    problem: &P,
+    x0: &[f64],
+    settings: &SqpSettings,
+    progress: Option<ProgressFn>,
+    ahead: Vec<Neighbour>,
+) -> Result<SqpResult, SqpError> {
     check_input(problem, x0, settings)?;
-    super::pool::run_alone(|| solve_here(problem, x0, settings, progress))
+    super::pool::run_alone(|| solve_here(problem, x0, settings, progress, ahead))
 }
 
 fn solve_here<P: Nlp + ?Sized>(
@@ -341,9 +353,12 @@ fn solve_here<P: Nlp + ?Sized>(
     x0: &[f64],
     settings: &SqpSettings,
     progress: Option<ProgressFn>,
+    ahead: Vec<Neighbour>,
 ) -> Result<SqpResult, SqpError> {
     let max_iters = settings.max_iters;
-    let mut executor = Executor::new(problem, Sqp::new(settings.clone()))
+    let mut sqp = Sqp::new(settings.clone());
+    sqp.ahead = ahead;
+    let mut executor = Executor::new(problem, sqp)
         .configure(|s| s.param(x0.to_vec()).max_iters(max_iters))
         .ctrlc(false);
     if let Some(callback) = progress {
