@@ -129,6 +129,10 @@ fn flat_earth_pitch_table_optimum_is_the_linear_tangent_law() {
         "{}",
         opt.result.message
     );
+    // Its QP steps outgrew what the search accepts near feasibility (iterations 10 to 24): before
+    // the quasi-Newton matrix restarted there it took 97 iterations.
+    let iterations = opt.result.iterations;
+    assert!(iterations < 50, "{iterations} iterations");
     let t_opt = opt.flight.last().unwrap().point.t;
     // The pitch table is piecewise linear, so it can only approach the linear-tangent minimum
     // from above; the issue asks for 0.1 %.

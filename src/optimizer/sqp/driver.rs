@@ -42,6 +42,15 @@ const STALL_TOL: f64 = 1e-10;
 const SHORT_STEP: f64 = 0.01;
 const SHORT_STEPS_BEFORE_RESET: u32 = 5;
 
+/// Near a feasible point (violation at most this times feas_tol) a QP step is mostly along the
+/// constraints, and its length is the quasi-Newton matrix's: accepted steps shorter than
+/// [`NEAR_SHORT_STEP`], [`NEAR_SHORT_STEPS_BEFORE_RESET`] in a row, restart it too (on
+/// `flat_earth_linear_tangent` the QP steps grew twentyfold over iterations 10 to 24 while the
+/// accepted ones stayed at 0.003 to 0.12 of them).
+const NEAR_FEASIBLE: f64 = 1e3;
+const NEAR_SHORT_STEP: f64 = 0.2;
+const NEAR_SHORT_STEPS_BEFORE_RESET: u32 = 3;
+
 /// What `next_iter` returns.
 type Step = Result<(SqpState, Option<KV>), Error>;
 
@@ -68,6 +77,9 @@ pub struct Sqp {
     /// Consecutive accepted steps shorter than [`SHORT_STEP`].
     #[serde(default)]
     pub(super) short_steps: u32,
+    /// Consecutive accepted steps shorter than [`NEAR_SHORT_STEP`] from near-feasible points.
+    #[serde(default)]
+    pub(super) near_short_steps: u32,
     pub(super) evaluations: u64,
     /// The last point at which the problem chose its discretization afresh ([`Nlp::refresh`]).
     #[serde(default)]
@@ -118,6 +130,7 @@ impl Sqp {
             recent: Vec::new(),
             quiet_steps: 0,
             short_steps: 0,
+            near_short_steps: 0,
             evaluations: 0,
             discretized_at: None,
             ahead: Vec::new(),
@@ -629,10 +642,19 @@ impl<P: Nlp> Solver<P, SqpState> for Sqp {
         } else {
             0
         };
-        if self.short_steps >= SHORT_STEPS_BEFORE_RESET {
+        let near_feasible = cur.eval.max_violation() <= NEAR_FEASIBLE * self.settings.feas_tol;
+        self.near_short_steps = if alpha < NEAR_SHORT_STEP && near_feasible {
+            self.near_short_steps + 1
+        } else {
+            0
+        };
+        if self.short_steps >= SHORT_STEPS_BEFORE_RESET
+            || self.near_short_steps >= NEAR_SHORT_STEPS_BEFORE_RESET
+        {
             // Restart from the scaled identity at this update (Nocedal & Wright, 6.20).
             self.hessian_scaled = false;
             self.short_steps = 0;
+            self.near_short_steps = 0;
         }
         self.update_hessian(&cur, &next);
         self.count_quiet_step(&cur, &next);
