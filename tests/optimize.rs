@@ -129,8 +129,9 @@ fn flat_earth_pitch_table_optimum_is_the_linear_tangent_law() {
         "{}",
         opt.result.message
     );
-    // Its QP steps outgrew what the search accepts near feasibility (iterations 10 to 24): before
-    // the quasi-Newton matrix restarted there it took 97 iterations.
+    // A bound from our own runs, not from a published count: its QP steps outgrew what the search
+    // accepts near feasibility (iterations 10 to 24), and before the quasi-Newton matrix restarted
+    // there it took 97 iterations (35 since).
     let iterations = opt.result.iterations;
     assert!(iterations < 50, "{iterations} iterations");
     let t_opt = opt.flight.last().unwrap().point.t;

@@ -100,8 +100,14 @@ pub fn optimize(
     let spare = rayon::current_num_threads().saturating_sub(1);
     let neighbours = (spare > 0).then_some(|s: &Shooting| {
         let (lower, upper) = Nlp::bounds(s);
-        let y0 = s.scale(&s.initial());
-        fd::neighbours_ahead(s, &y0, &lower, &upper, &sqp_settings(s).fd, spare)
+        fd::neighbours_ahead(
+            s,
+            &s.initial_scaled(),
+            &lower,
+            &upper,
+            &sqp_settings(s).fd,
+            spare,
+        )
     });
     let (shooting, ahead) = Shooting::new_beside(mission, &f, neighbours)?;
     let setup_s = start.elapsed().as_secs_f64();
@@ -112,7 +118,7 @@ pub fn optimize(
         every: 1,
         key: options.checkpoint_key,
     });
-    let y0 = shooting.scale(&shooting.initial());
+    let y0 = shooting.initial_scaled();
     let ahead = ahead.unwrap_or_default();
     let result = sqp::solve_from(&shooting, &y0, &settings, options.progress, ahead)?;
     let design = shooting.unscale(&result.x);

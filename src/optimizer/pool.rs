@@ -25,7 +25,7 @@ pub fn run_alone<R: Send>(f: impl FnOnce() -> R + Send) -> R {
 }
 
 /// `f` on a new pool of `threads` threads whose other threads look for its work until it
-/// returns (or, if the pool cannot be built, here).
+/// returns (or, if the pool cannot be built, on the current pool as it is).
 fn on_own_pool<R: Send>(threads: usize, f: impl FnOnce() -> R + Send) -> R {
     match rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
@@ -33,7 +33,7 @@ fn on_own_pool<R: Send>(threads: usize, f: impl FnOnce() -> R + Send) -> R {
         .build()
     {
         Ok(pool) => pool.install(|| with_busy_helpers(f)),
-        Err(_) => f(),
+        Err(_) => rayon::scope(|_| f()),
     }
 }
 

@@ -236,7 +236,7 @@ impl Shooting {
         }
         // The start as the SQP evaluates it, scaled and back (not always x0 to the bit), so that
         // its first evaluation is the flight kept here.
-        let x0 = shooting.unscale(&shooting.scale(&shooting.initial()));
+        let x0 = shooting.unscale(&shooting.initial_scaled());
         let does_not_fly =
             |e| ShootingError::Flight(format!("the starting design does not fly: {e}"));
         if shooting.adaptive {
@@ -260,6 +260,11 @@ impl Shooting {
 
     pub fn initial(&self) -> Vec<f64> {
         self.start.initial()
+    }
+
+    /// The starting design as the SQP starts from it: scaled.
+    pub fn initial_scaled(&self) -> Vec<f64> {
+        self.scale(&self.initial())
     }
 
     /// The design variables, settled on the mission.
@@ -745,14 +750,14 @@ mod tests {
         );
         let p = crate::problem::load(std::path::Path::new(path)).expect("the template loads");
         let s = Shooting::new(&p.mission, p.formulation.as_ref().expect("[optimize]")).unwrap();
-        let round_trip = s.unscale(&s.scale(&s.initial()));
+        let round_trip = s.unscale(&s.initial_scaled());
         assert!(
             !same_point(&round_trip, &s.initial()),
             "the file still shows the round-off"
         );
         let kept = || s.nominals.lock().unwrap().len();
         assert_eq!(kept(), 1);
-        Nlp::evaluate(&s, &s.scale(&s.initial())).expect("the start flies");
+        Nlp::evaluate(&s, &s.initial_scaled()).expect("the start flies");
         assert_eq!(kept(), 1, "flown once");
     }
 
