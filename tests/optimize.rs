@@ -613,3 +613,36 @@ fn windowed_alpha_envelopes_relax_one_per_phase_towards_the_plain_maximum() {
         "payload {pw} kg with windows, {p1} kg without"
     );
 }
+
+#[test]
+fn a_knot_a_sliver_after_the_start_changes_neither_the_run_nor_its_optimum() {
+    // The orbit raise's first pitch knot at 1e-30 s instead of 0 (a fuzzed file): the grid
+    // recorded on that sliver of the burn sent the replay's search for its next point through
+    // 1e20 points, and the optimization never ended. Moving a knot by 1e-30 s moves nothing a
+    // flight can resolve, so the optimum is the shipped file's to the optimizer's tolerance.
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/orbit_raise_polynomial.toml");
+    let text = std::fs::read_to_string(path).unwrap();
+    let from = "time_s = [0.0, 650.0";
+    assert_eq!(text.matches(from).count(), 1);
+    let moved = text.replacen(from, "time_s = [1e-30, 650.0", 1);
+    let (sent, received) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let shipped = optimize_from(&problem("orbit_raise_polynomial.toml"), None).unwrap();
+        let p = problem::parse(&moved, "orbit_raise_polynomial").expect("the moved knot loads");
+        let _ = sent.send((shipped, optimize_from(&p, None).unwrap()));
+    });
+    let (shipped, moved) = received
+        .recv_timeout(std::time::Duration::from_secs(60))
+        .expect("both optimizations end within 60 s");
+    assert_eq!(
+        moved.result.status,
+        SqpStatus::Converged,
+        "{}",
+        moved.result.message
+    );
+    let (a, b) = (
+        shipped.flight.propellant_used_kg,
+        moved.flight.propellant_used_kg,
+    );
+    assert!((a - b).abs() <= 1e-6 * a, "{a} kg against {b} kg");
+}

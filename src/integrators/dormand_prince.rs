@@ -198,15 +198,54 @@ impl<'a> Grid<'a> {
         }
     }
 
-    /// Grid point `k`.
+    /// Grid point `k` (past the recorded ones, `spacing` apart; [`NO_POINT`] is none).
     fn point(&self, k: usize) -> f64 {
         let n = self.offsets.len();
         match self.offsets.get(k) {
             Some(o) => self.t0 + o,
+            None if k == NO_POINT => f64::INFINITY,
             None => self.t0 + self.offsets[n - 1] + (k + 1 - n) as f64 * self.spacing,
         }
     }
+
+    /// The first grid point from index `k` on that lies after `bound`. Past the recorded points
+    /// they are counted, not stepped through: [`NO_POINT`] if they do not advance or would take
+    /// more than [`MAX_EXTENSION`] of them (a grid recorded on a sliver of a phase, 1e-30 s long,
+    /// had the search step through 1e20 points).
+    fn first_after(&self, k: usize, bound: f64) -> usize {
+        let n = self.offsets.len();
+        let mut k = k;
+        while k < n && self.point(k) <= bound {
+            k += 1;
+        }
+        if k < n || k == NO_POINT {
+            return k;
+        }
+        if self.spacing.is_nan() || self.spacing <= 0.0 {
+            return NO_POINT;
+        }
+        let last = self.t0 + self.offsets[n - 1];
+        let m = ((bound - last) / self.spacing).floor() + 1.0;
+        if m >= MAX_EXTENSION {
+            return NO_POINT;
+        }
+        let from = k;
+        let mut k = (n - 1 + m.max(1.0) as usize).max(from);
+        while k > from && self.point(k - 1) > bound {
+            k -= 1;
+        }
+        while self.point(k) <= bound {
+            k += 1;
+        }
+        k
+    }
 }
+
+/// The index of no grid point: past the last, at infinity.
+const NO_POINT: usize = usize::MAX;
+
+/// Most grid points counted past the recorded ones.
+const MAX_EXTENSION: f64 = 1e12;
 
 pub(super) fn dopri<X: Vector, S: System<X>>(
     sys: &S,
@@ -255,9 +294,7 @@ pub(super) fn dopri<X: Vector, S: System<X>>(
             // then skipped if within a sliver of the stop).
             Some(grid) => {
                 let sliver = SLIVER * t.abs().max(1.0);
-                while grid.point(next_point) <= t + sliver {
-                    next_point += 1;
-                }
+                next_point = grid.first_after(next_point, t + sliver);
                 let p = grid.point(next_point);
                 let lands = stop <= p + sliver;
                 h = if lands { stop - t } else { p - t };
@@ -346,5 +383,51 @@ pub(super) fn dopri<X: Vector, S: System<X>>(
             stop = breaks.next().unwrap_or(t_end);
         }
         (t, x, k1, fac_old, rejected) = (t1, trial.x1, trial.k[6], trial.err.max(1e-4), false);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The search `first_after` replaces: one point at a time.
+    fn stepping(grid: &Grid<'_>, mut k: usize, bound: f64) -> usize {
+        while grid.point(k) <= bound {
+            k += 1;
+        }
+        k
+    }
+
+    #[test]
+    fn the_first_point_after_a_bound_is_the_one_a_stepping_search_finds() {
+        let offsets = [0.5, 1.25, 2.0, 2.5];
+        let grid = Grid::new(10.0, &offsets);
+        for k in 0..6 {
+            for i in 0..400 {
+                let bound = 9.0 + 0.0137 * i as f64;
+                assert_eq!(
+                    grid.first_after(k, bound),
+                    stepping(&grid, k, bound),
+                    "{k} {bound}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn points_past_a_sliver_of_a_grid_are_counted_not_stepped_through() {
+        // One recorded step of 1e-30 s: the points after it are 1e-30 s apart, and 1e-10 s on
+        // is 1e20 of them (the search stepped through them for ever).
+        let offsets = [1e-30];
+        let grid = Grid::new(0.0, &offsets);
+        assert_eq!(grid.first_after(0, 1e-10), NO_POINT);
+        assert_eq!(grid.point(NO_POINT), f64::INFINITY);
+        // Equal last offsets do not advance at all.
+        let flat = [1.0, 1.0];
+        assert_eq!(Grid::new(0.0, &flat).first_after(0, 2.0), NO_POINT);
+        // A few thousand points past the record are counted exactly.
+        let grid = Grid::new(0.0, &[1.0, 2.0]);
+        assert_eq!(grid.first_after(0, 5000.5), 5000);
+        assert_eq!(grid.point(5000), 5001.0);
     }
 }
