@@ -256,6 +256,7 @@ fn timing_json(opt: &optimizer::Optimum) -> serde_json::Value {
         "derivatives_s": t.derivatives_s,
         "qp_s": t.qp_s,
         "final_flight_s": opt.final_flight_s,
+        "final_flight_ahead": opt.final_flight_ahead,
         "other_s": (opt.wall_time_s - parts.iter().sum::<f64>()).max(0.0),
     })
 }

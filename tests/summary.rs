@@ -95,7 +95,8 @@ fn the_objective_is_reported_and_plotted_in_its_own_unit() {
 #[test]
 fn the_wall_time_is_accounted_for_by_its_parts() {
     // Each part is timed once: setup, the points' evaluations, the derivatives, the QPs and the
-    // optimum's output flight may not add up to more than the run's wall time.
+    // optimum's output flight may not add up to more than the run's wall time. An output flight
+    // flown ahead, beside the derivatives, is in theirs: only its pick-up is left.
     let path =
         Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/flat_earth_linear_tangent_law.toml");
     let p = problem::load(&path).unwrap();
@@ -117,8 +118,15 @@ fn the_wall_time_is_accounted_for_by_its_parts() {
         "qp_s",
         "final_flight_s",
     ];
+    let ahead = t["final_flight_ahead"]
+        .as_bool()
+        .expect("timing.final_flight_ahead");
     for k in parts {
-        assert!(part(k) > 0.0, "{k} = {}", part(k));
+        assert!(
+            part(k) > 0.0 || (k == "final_flight_s" && ahead && part(k) == 0.0),
+            "{k} = {}",
+            part(k)
+        );
     }
     let sum: f64 = parts.iter().map(|k| part(k)).sum();
     assert!(sum <= wall, "parts {sum} s > wall {wall} s");

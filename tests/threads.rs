@@ -6,8 +6,9 @@ use std::path::Path;
 use std::process::Command;
 
 /// `ascent optimize <problem>` on `threads` threads: its folder's files but the run's own
-/// timings, which `summary.json` and `report.html` carry.
-fn optimized(problem: &str, threads: usize, out: &Path) -> Vec<(String, Vec<u8>)> {
+/// timings, which `summary.json` and `report.html` carry; and whether the optimum was flown for
+/// output ahead, beside the derivatives there.
+fn optimized(problem: &str, threads: usize, out: &Path) -> (Vec<(String, Vec<u8>)>, bool) {
     let file = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("problems")
         .join(problem);
@@ -24,6 +25,7 @@ fn optimized(problem: &str, threads: usize, out: &Path) -> Vec<(String, Vec<u8>)
         "{problem} on {threads} threads: {}",
         String::from_utf8_lossy(&o.stderr)
     );
+    let mut ahead = None;
     let mut files: Vec<(String, Vec<u8>)> = std::fs::read_dir(out)
         .unwrap()
         .map(|e| e.unwrap())
@@ -36,6 +38,7 @@ fn optimized(problem: &str, threads: usize, out: &Path) -> Vec<(String, Vec<u8>)
                 let o = s["optimization"].as_object_mut().unwrap();
                 assert_eq!(o["status"], "converged", "{problem} on {threads} threads");
                 o.remove("wall_time_s");
+                ahead = o["timing"]["final_flight_ahead"].as_bool();
                 o.remove("timing");
                 bytes = serde_json::to_vec(&s).unwrap();
             }
@@ -43,12 +46,18 @@ fn optimized(problem: &str, threads: usize, out: &Path) -> Vec<(String, Vec<u8>)
         })
         .collect();
     files.sort();
-    files
+    (files, ahead.expect("timing.final_flight_ahead"))
 }
 
-fn same_bytes_on_one_two_and_three_threads(problem: &str) {
+/// The same bytes on 1, 2 and 3 threads; whether the optimum was flown ahead on 2.
+fn same_bytes_on_one_two_and_three_threads(problem: &str) -> bool {
     let tmp = tempfile::tempdir().unwrap();
-    let one = optimized(problem, 1, &tmp.path().join("1"));
+    let (one, ahead) = optimized(problem, 1, &tmp.path().join("1"));
+    assert!(
+        !ahead,
+        "{problem}: flown ahead on 1 thread, which has none to spare"
+    );
+    let mut ahead_on_two = false;
     for name in [
         "trajectory.csv",
         "history.csv",
@@ -58,7 +67,8 @@ fn same_bytes_on_one_two_and_three_threads(problem: &str) {
         assert!(one.iter().any(|(n, _)| n == name), "{problem}: no {name}");
     }
     for threads in [2, 3] {
-        let other = optimized(problem, threads, &tmp.path().join(threads.to_string()));
+        let (other, ahead) = optimized(problem, threads, &tmp.path().join(threads.to_string()));
+        ahead_on_two |= threads == 2 && ahead;
         assert_eq!(
             one.iter().map(|f| &f.0).collect::<Vec<_>>(),
             other.iter().map(|f| &f.0).collect::<Vec<_>>()
@@ -67,12 +77,23 @@ fn same_bytes_on_one_two_and_three_threads(problem: &str) {
             assert!(a == b, "{problem}: {name} differs on {threads} threads");
         }
     }
+    ahead_on_two
 }
 
 #[test]
 fn a_dormand_prince_optimization_writes_the_same_bytes_on_one_two_and_three_threads() {
     // Every perturbation flown on the reference's steps, from launch or resumed.
     same_bytes_on_one_two_and_three_threads("minotaur_v_mto_dp.toml");
+}
+
+#[test]
+fn an_optimum_flown_for_output_ahead_writes_the_same_bytes_as_one_flown_after() {
+    // Three variables: beside a trial one full-flight neighbour, then one full and one short
+    // one, which leave the second thread time for a whole flight.
+    assert!(
+        same_bytes_on_one_two_and_three_threads("templates/orbit_transfer.toml"),
+        "the optimum was not flown ahead on 2 threads"
+    );
 }
 
 #[test]

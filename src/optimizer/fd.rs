@@ -333,19 +333,33 @@ fn tasks(stencils: &[Stencil]) -> Vec<(usize, f64)> {
 }
 
 /// `f` of each of `0..costs.len()`, the costliest started first, each by whichever thread
-/// is free (list scheduling, longest first); the results in index order.
-fn longest_first<T: Send>(costs: &[f64], f: impl Fn(usize) -> T + Sync) -> Vec<T> {
+/// is free (list scheduling, longest first); the results in index order. `last`, if given,
+/// is run after them by the first thread left without one.
+fn longest_first<T: Send>(
+    costs: &[f64],
+    f: impl Fn(usize) -> T + Sync,
+    last: Option<&(dyn Fn() + Sync)>,
+) -> Vec<T> {
     let mut order: Vec<usize> = (0..costs.len()).collect();
     order.sort_by(|&a, &b| costs[b].total_cmp(&costs[a]));
     let next = AtomicUsize::new(0);
     let slots: Vec<Mutex<Option<T>>> = order.iter().map(|_| Mutex::new(None)).collect();
-    let work = || {
-        while let Some(&i) = order.get(next.fetch_add(1, Ordering::Relaxed)) {
-            let value = f(i);
-            *slots[i].lock().unwrap_or_else(|e| e.into_inner()) = Some(value);
+    let work = || loop {
+        let k = next.fetch_add(1, Ordering::Relaxed);
+        match order.get(k) {
+            Some(&i) => {
+                let value = f(i);
+                *slots[i].lock().unwrap_or_else(|e| e.into_inner()) = Some(value);
+            }
+            None => {
+                if let (Some(last), true) = (last, k == order.len()) {
+                    last();
+                }
+                break;
+            }
         }
     };
-    let workers = rayon::current_num_threads().min(order.len());
+    let workers = rayon::current_num_threads().min(order.len() + usize::from(last.is_some()));
     if workers > 1 {
         rayon::scope(|s| {
             for _ in 0..workers {
@@ -364,6 +378,31 @@ fn longest_first<T: Send>(costs: &[f64], f: impl Fn(usize) -> T + Sync) -> Vec<T
         })
         .collect()
 }
+
+/// Whether a task of cost `extra`, run after `costs` by the first of `workers` threads left
+/// without one, ends within [`IDLE_SLACK`] of when they would all end (list scheduling,
+/// longest first, on the estimated costs): whether it only takes up time a thread would wait.
+fn fits_idle(costs: &[f64], workers: usize, extra: f64) -> bool {
+    if workers < 2 {
+        return false;
+    }
+    let mut order = costs.to_vec();
+    order.sort_by(|a, b| b.total_cmp(a));
+    let mut loads = vec![0.0_f64; workers];
+    for c in order {
+        let least = (0..workers)
+            .min_by(|&a, &b| loads[a].total_cmp(&loads[b]))
+            .expect("workers");
+        loads[least] += c;
+    }
+    let end = loads.iter().copied().fold(0.0, f64::max);
+    let free = loads.iter().copied().fold(f64::INFINITY, f64::min);
+    free + extra <= end * (1.0 + IDLE_SLACK)
+}
+
+/// How far past the other tasks' end a task flown in idle time may be estimated to run,
+/// relative to it: the costs are estimates (shares of a flight's records).
+const IDLE_SLACK: f64 = 0.1;
 
 /// The first `count` neighbours the derivatives at `x` would start (the costliest), evaluated
 /// in parallel, before or beside `x` itself; [`derivatives_with`] takes them instead of
@@ -389,17 +428,21 @@ pub fn neighbours_ahead<P: Nlp + ?Sized>(
     order.truncate(count);
     let tasks: Vec<(usize, f64)> = order.iter().map(|&k| all[k]).collect();
     let costs: Vec<f64> = order.iter().map(|&k| cost[k]).collect();
-    longest_first(&costs, |k| {
-        let (index, t) = tasks[k];
-        let mut xp = x.to_vec();
-        xp[index] = x[index] + t;
-        Neighbour {
-            x: x.to_vec(),
-            index,
-            value: xp[index],
-            result: evaluate_perturbed_checked(problem, &xp, x),
-        }
-    })
+    longest_first(
+        &costs,
+        |k| {
+            let (index, t) = tasks[k];
+            let mut xp = x.to_vec();
+            xp[index] = x[index] + t;
+            Neighbour {
+                x: x.to_vec(),
+                index,
+                value: xp[index],
+                result: evaluate_perturbed_checked(problem, &xp, x),
+            }
+        },
+        None,
+    )
 }
 
 /// Gradient and Jacobians at `x` (inside `[lower, upper]`), `base` being the
@@ -473,13 +516,24 @@ pub fn derivatives_with<P: Nlp + ?Sized>(
             }
         })
         .collect();
-    let results: Vec<Result<Evaluation, EvalError>> = longest_first(&costs, |k| {
-        let (i, t) = tasks[k];
-        match known[k] {
-            Some(a) => a.result.clone(),
-            None => perturbed(i, t),
-        }
-    });
+    // The work the caller does at the run's last point, done here in time a thread would
+    // wait, in case `x` is that point.
+    let workers = rayon::current_num_threads();
+    let last = problem
+        .last_point_cost()
+        .filter(|&c| fits_idle(&costs, workers, c))
+        .map(|_| || problem.prepare_last_point(x));
+    let results: Vec<Result<Evaluation, EvalError>> = longest_first(
+        &costs,
+        |k| {
+            let (i, t) = tasks[k];
+            match known[k] {
+                Some(a) => a.result.clone(),
+                None => perturbed(i, t),
+            }
+        },
+        last.as_ref().map(|f| f as &(dyn Fn() + Sync)),
+    );
     *evaluations += tasks.len() as u64;
 
     // Each variable's results in the order of its stencil's offsets.
@@ -510,7 +564,8 @@ pub fn derivatives_with<P: Nlp + ?Sized>(
         .iter()
         .map(|&(i, _)| problem.neighbour_cost(i))
         .collect();
-    let mut retried = longest_first(&costs, |k| perturbed(retries[k].0, retries[k].1)).into_iter();
+    let mut retried =
+        longest_first(&costs, |k| perturbed(retries[k].0, retries[k].1), None).into_iter();
     *evaluations += retries.len() as u64;
     for (index, r) in rescues {
         let retry = r
@@ -666,5 +721,53 @@ mod tests {
             other => panic!("expected a failure, got {other:?}"),
         }
         assert_eq!(count, 2);
+    }
+
+    /// List scheduling, longest first, by hand: costs 1.0, 0.9 and 0.04 on 2 threads end at
+    /// 1.0 with the second free at 0.94; a whole flight (1.0) after it ends at 1.94.
+    #[test]
+    fn work_fits_in_idle_time_only_where_a_thread_would_wait_for_it() {
+        // One thread's neighbours already flown (cost 0): 0.9 and 0.04 leave 0.86 free.
+        assert!(fits_idle(&[0.0, 0.9, 0.04], 2, 0.9));
+        assert!(!fits_idle(&[0.0, 0.9, 0.04], 2, 1.0));
+        // 0.04 + 1.0 = 1.04, within 10 % of the pass's end at 1.0.
+        assert!(fits_idle(&[0.0, 1.0, 0.04], 2, 1.0));
+        assert!(!fits_idle(&[1.0, 0.9, 0.04], 2, 1.0));
+        // Five whole flights on 2 threads: 3 and 2; one more on the second ends at 3.
+        assert!(fits_idle(&[1.0; 5], 2, 1.0));
+        assert!(!fits_idle(&[1.0; 4], 2, 1.0));
+        // Nothing left to fly: any work would lengthen the pass.
+        assert!(!fits_idle(&[0.0], 2, 1.0));
+        assert!(!fits_idle(&[0.0, 1.0, 0.04], 1, 1.0));
+    }
+
+    /// The work after the tasks runs once, when every task has been started, whatever the
+    /// threads; the tasks' results are in index order.
+    #[test]
+    fn the_last_work_runs_once_after_every_task_started() {
+        for threads in [1, 2, 3] {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            let started = AtomicUsize::new(0);
+            let runs = Mutex::new(Vec::new());
+            let last = || {
+                runs.lock().unwrap().push(started.load(Ordering::SeqCst));
+            };
+            let costs = [0.5, 2.0, 1.0, 0.0];
+            let results = pool.install(|| {
+                longest_first(
+                    &costs,
+                    |k| {
+                        started.fetch_add(1, Ordering::SeqCst);
+                        10 * k
+                    },
+                    Some(&last),
+                )
+            });
+            assert_eq!(results, vec![0, 10, 20, 30], "{threads} threads");
+            assert_eq!(*runs.lock().unwrap(), vec![4], "{threads} threads");
+        }
     }
 }

@@ -9,7 +9,7 @@ pub mod pool;
 pub mod shooting;
 pub mod sqp;
 
-use crate::mission::{self, Flight, Mission};
+use crate::mission::{Flight, Mission};
 use formulation::Formulation;
 use nlp::Nlp;
 use shooting::{Shooting, ShootingError};
@@ -29,6 +29,9 @@ pub struct Optimum {
     /// optimum for output (the SQP's share is `result.timing`).
     pub setup_s: f64,
     pub final_flight_s: f64,
+    /// The optimum was flown for output ahead, where a thread waited beside its derivatives:
+    /// `final_flight_s` is then only the time taken to pick it up.
+    pub final_flight_ahead: bool,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -122,10 +125,9 @@ pub fn optimize(
     let ahead = ahead.unwrap_or_default();
     let result = sqp::solve_from(&shooting, &y0, &settings, options.progress, ahead)?;
     let design = shooting.unscale(&result.x);
-    // Fly the final design with the file's own output sampling.
+    // Fly the final design with the file's own output sampling, unless flown ahead.
     let flying = std::time::Instant::now();
-    let mission = shooting.mission(&design, false)?;
-    let flight = mission::fly(&mission);
+    let (mission, flight, final_flight_ahead) = shooting.fly_output(&design)?;
     let final_flight_s = flying.elapsed().as_secs_f64();
     Ok(Optimum {
         shooting,
@@ -136,6 +138,7 @@ pub fn optimize(
         wall_time_s: start.elapsed().as_secs_f64(),
         setup_s,
         final_flight_s,
+        final_flight_ahead,
     })
 }
 

@@ -39,6 +39,16 @@ pub trait Nlp: Sync {
         let _ = index;
         1.0
     }
+    /// Estimated cost (as [`Nlp::neighbour_cost`]) of the work the caller does at the run's
+    /// last point once it ends, if [`Nlp::prepare_last_point`] can do it ahead.
+    fn last_point_cost(&self) -> Option<f64> {
+        None
+    }
+    /// Does that work at `x` ahead, in case `x` is the last point: the derivatives call it
+    /// where a thread would otherwise wait. The outcome must not depend on when it is done.
+    fn prepare_last_point(&self, x: &[f64]) {
+        let _ = x;
+    }
 }
 
 impl<T: Nlp + ?Sized> Nlp for &T {
@@ -68,6 +78,12 @@ impl<T: Nlp + ?Sized> Nlp for &T {
     }
     fn neighbour_cost(&self, index: usize) -> f64 {
         (**self).neighbour_cost(index)
+    }
+    fn last_point_cost(&self) -> Option<f64> {
+        (**self).last_point_cost()
+    }
+    fn prepare_last_point(&self, x: &[f64]) {
+        (**self).prepare_last_point(x)
     }
 }
 

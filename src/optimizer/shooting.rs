@@ -46,7 +46,21 @@ pub struct Shooting {
     pub phases: usize,
     objective_scale: f64,
     pub settings: Settings,
+    /// The last design flown for output ahead of the run's end ([`Nlp::prepare_last_point`]).
+    output_ahead: Mutex<Option<Output>>,
 }
+
+/// A design flown with the file's own output sampling.
+#[derive(Debug)]
+struct Output {
+    design: Vec<f64>,
+    mission: Mission,
+    flight: Flight,
+}
+
+/// The output flight's cost estimated as a whole flight's, beside [`Nlp::neighbour_cost`]'s
+/// shares of one.
+const OUTPUT_FLIGHT_COST: f64 = 1.0;
 
 /// Largest error estimate of a replayed step, relative to the tolerance, before the steps are
 /// chosen afresh (error control accepts up to 1).
@@ -230,6 +244,7 @@ impl Shooting {
             phases: mission.phases.len(),
             objective_scale: 1.0,
             settings: f.settings,
+            output_ahead: Mutex::new(None),
         };
         if shooting.adaptive {
             shooting.knot_start = knot_starts(&shooting.start);
@@ -276,6 +291,19 @@ impl Shooting {
     pub fn physical_objective(&self, scaled: f64) -> f64 {
         let sign = if self.objective.maximize { -1.0 } else { 1.0 };
         sign * scaled * self.objective_scale
+    }
+
+    /// Design `x` flown with the file's own output sampling, and whether that flight was made
+    /// ahead, beside the derivatives there.
+    pub fn fly_output(&self, x: &[f64]) -> Result<(Mission, Flight, bool), ShootingError> {
+        let mut ahead = self.output_ahead.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(o) = ahead.take_if(|o| same_point(&o.design, x)) {
+            return Ok((o.mission, o.flight, true));
+        }
+        drop(ahead);
+        let mission = self.mission(x, false)?;
+        let flight = mission::fly(&mission);
+        Ok((mission, flight, false))
     }
 
     /// The mission flown by design `x`; `for_limits` records what the path limits sample (each
@@ -698,6 +726,27 @@ impl Nlp for Shooting {
 
     fn refresh(&self, y: &[f64]) -> bool {
         Shooting::refresh(self, &self.unscale(y))
+    }
+
+    fn last_point_cost(&self) -> Option<f64> {
+        Some(OUTPUT_FLIGHT_COST)
+    }
+
+    fn prepare_last_point(&self, y: &[f64]) {
+        let design = self.unscale(y);
+        let flown = |o: &Option<Output>| o.as_ref().is_some_and(|o| same_point(&o.design, &design));
+        if flown(&self.output_ahead.lock().unwrap_or_else(|e| e.into_inner())) {
+            return;
+        }
+        // A design without a mission has its error reported when flown for output.
+        if let Ok(mission) = self.mission(&design, false) {
+            let flight = mission::fly(&mission);
+            *self.output_ahead.lock().unwrap_or_else(|e| e.into_inner()) = Some(Output {
+                design,
+                mission,
+                flight,
+            });
+        }
     }
 
     fn discretize_at(&self, y: &[f64]) {
