@@ -380,8 +380,10 @@ fn longest_first<T: Send>(
 }
 
 /// Whether a task of cost `extra`, run after `costs` by the first of `workers` threads left
-/// without one, ends within [`IDLE_SLACK`] of when they would all end (list scheduling,
-/// longest first, on the estimated costs): whether it only takes up time a thread would wait.
+/// without one, ends by when they would all end, or within [`IDLE_SLACK`] of its own cost
+/// after (list scheduling, longest first, on the estimated costs): whether it only takes up
+/// time a thread would wait. Not in a pass estimated longer than [`IDLE_PASS`], whose
+/// estimates' errors add up to a flight's.
 fn fits_idle(costs: &[f64], workers: usize, extra: f64) -> bool {
     if workers < 2 {
         return false;
@@ -397,11 +399,14 @@ fn fits_idle(costs: &[f64], workers: usize, extra: f64) -> bool {
     }
     let end = loads.iter().copied().fold(0.0, f64::max);
     let free = loads.iter().copied().fold(f64::INFINITY, f64::min);
-    free + extra <= end * (1.0 + IDLE_SLACK)
+    end <= IDLE_PASS && free + extra <= end + IDLE_SLACK * extra
 }
 
+/// The longest pass, in whole flights, in which a task is flown in idle time.
+const IDLE_PASS: f64 = 3.0;
+
 /// How far past the other tasks' end a task flown in idle time may be estimated to run,
-/// relative to it: the costs are estimates (shares of a flight's records).
+/// relative to its own cost: the costs are estimates (shares of a flight's records).
 const IDLE_SLACK: f64 = 0.1;
 
 /// The first `count` neighbours the derivatives at `x` would start (the costliest), evaluated
@@ -730,12 +735,17 @@ mod tests {
         // One thread's neighbours already flown (cost 0): 0.9 and 0.04 leave 0.86 free.
         assert!(fits_idle(&[0.0, 0.9, 0.04], 2, 0.9));
         assert!(!fits_idle(&[0.0, 0.9, 0.04], 2, 1.0));
-        // 0.04 + 1.0 = 1.04, within 10 % of the pass's end at 1.0.
+        // 0.04 + 1.0 = 1.04, past the pass's end at 1.0 by 4 % of a flight.
         assert!(fits_idle(&[0.0, 1.0, 0.04], 2, 1.0));
         assert!(!fits_idle(&[1.0, 0.9, 0.04], 2, 1.0));
         // Five whole flights on 2 threads: 3 and 2; one more on the second ends at 3.
         assert!(fits_idle(&[1.0; 5], 2, 1.0));
         assert!(!fits_idle(&[1.0; 4], 2, 1.0));
+        // A long pass whose threads end near each other (8.0 and 7.9) has no flight to spare,
+        // however small a share of it one flight is.
+        assert!(!fits_idle(&[4.0, 4.0, 3.9, 4.0], 2, 1.0));
+        // Nor has a pass of seven whole flights, on estimates: 4 and 3.
+        assert!(!fits_idle(&[1.0; 7], 2, 1.0));
         // Nothing left to fly: any work would lengthen the pass.
         assert!(!fits_idle(&[0.0], 2, 1.0));
         assert!(!fits_idle(&[0.0, 1.0, 0.04], 1, 1.0));

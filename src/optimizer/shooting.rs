@@ -302,8 +302,26 @@ impl Shooting {
         }
         drop(ahead);
         let mission = self.mission(x, false)?;
-        let flight = mission::fly(&mission);
+        let flight = mission::fly_sized(&mission, self.output_rows(&mission));
         Ok((mission, flight, false))
+    }
+
+    /// Buffer rows for flying mission `m` for output: as a nominal's when the file samples every
+    /// step, else one per output interval over the newest nominal's flight, with its events.
+    fn output_rows(&self, m: &Mission) -> usize {
+        let Some(dt) = m.output_interval_s else {
+            return self.rows();
+        };
+        let Some(n) = self.newest() else {
+            return 0;
+        };
+        let flight = &n.recorded.flight;
+        let span = match (flight.records.first(), flight.records.last()) {
+            (Some(a), Some(b)) => b.point.t - a.point.t,
+            _ => 0.0,
+        };
+        let samples = (span / dt).min(mission::MAX_OUTPUT_ROWS as f64);
+        mission::expected_rows(samples as usize + flight.events.len())
     }
 
     /// The mission flown by design `x`; `for_limits` records what the path limits sample (each
@@ -740,7 +758,7 @@ impl Nlp for Shooting {
         }
         // A design without a mission has its error reported when flown for output.
         if let Ok(mission) = self.mission(&design, false) {
-            let flight = mission::fly(&mission);
+            let flight = mission::fly_sized(&mission, self.output_rows(&mission));
             *self.output_ahead.lock().unwrap_or_else(|e| e.into_inner()) = Some(Output {
                 design,
                 mission,
