@@ -259,6 +259,8 @@ fn an_orbit_start_inside_the_earth_is_bad_input() {
         err.contains("key `launch.semi_major_axis_m`") && err.contains("inside the earth"),
         "{err}"
     );
+    // The other key the check reads, as a radius too large makes the orbit start inside.
+    assert!(err.contains("from `earth.radius_m`"), "{err}");
     assert!(!out.exists());
 }
 

@@ -88,10 +88,10 @@ fn a_dormand_prince_optimization_writes_the_same_bytes_on_one_two_and_three_thre
 
 #[test]
 fn an_optimum_flown_for_output_ahead_writes_the_same_bytes_as_one_flown_after() {
-    // Three variables: beside a trial one full-flight neighbour, then one full and one short
-    // one, which leave the second thread time for a whole flight.
+    // Three variables: beside each trial its neighbour of a whole flight, then another whole
+    // one and one of 0.04 of a flight, which leave the second thread a whole flight's time.
     assert!(
-        same_bytes_on_one_two_and_three_threads("templates/orbit_transfer.toml"),
+        same_bytes_on_one_two_and_three_threads("leo_meo_electric.toml"),
         "the optimum was not flown ahead on 2 threads"
     );
 }

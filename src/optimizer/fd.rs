@@ -728,8 +728,8 @@ mod tests {
         assert_eq!(count, 2);
     }
 
-    /// List scheduling, longest first, by hand: costs 1.0, 0.9 and 0.04 on 2 threads end at
-    /// 1.0 with the second free at 0.94; a whole flight (1.0) after it ends at 1.94.
+    /// List scheduling, longest first, worked by hand: each thread takes the costliest task
+    /// left when it is free; the extra task goes to the first thread left without one.
     #[test]
     fn work_fits_in_idle_time_only_where_a_thread_would_wait_for_it() {
         // One thread's neighbours already flown (cost 0): 0.9 and 0.04 leave 0.86 free.

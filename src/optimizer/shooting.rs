@@ -307,7 +307,8 @@ impl Shooting {
     }
 
     /// Buffer rows for flying mission `m` for output: as a nominal's when the file samples every
-    /// step, else one per output interval over the newest nominal's flight, with its events.
+    /// step, else one per output interval over the newest nominal's flight, with its events, up
+    /// to twice its records (finer sampling grows the buffers as it goes).
     fn output_rows(&self, m: &Mission) -> usize {
         let Some(dt) = m.output_interval_s else {
             return self.rows();
@@ -320,7 +321,7 @@ impl Shooting {
             (Some(a), Some(b)) => b.point.t - a.point.t,
             _ => 0.0,
         };
-        let samples = (span / dt).min(mission::MAX_OUTPUT_ROWS as f64);
+        let samples = (span / dt).min(2.0 * flight.records.len() as f64);
         mission::expected_rows(samples as usize + flight.events.len())
     }
 

@@ -2,7 +2,7 @@
 
 use super::checks::{finite, invalid, non_negative, positive, Invalid};
 use crate::dynamics::{Plane, State};
-use crate::earth::Earth;
+use crate::earth::{Earth, Shape};
 use crate::launch;
 use crate::mission::Rail;
 use serde::Deserialize;
@@ -314,8 +314,9 @@ impl LaunchConfig {
                     return Err(invalid(
                         "launch.semi_major_axis_m",
                         format!(
-                            "the orbit starts inside the earth: radius {:.1} m at true anomaly {true_anomaly_deg} deg is not above the surface radius {surface:.1} m",
-                            state.r_m
+                            "the orbit starts inside the earth: radius {:.1} m at true anomaly {true_anomaly_deg} deg is not above the surface radius {surface:.1} m ({})",
+                            state.r_m,
+                            surface_keys(earth)
                         ),
                     ));
                 }
@@ -327,5 +328,13 @@ impl LaunchConfig {
                 })
             }
         }
+    }
+}
+
+/// The keys the earth's surface radius comes from, for messages.
+fn surface_keys(earth: &Earth) -> &'static str {
+    match earth.shape {
+        Shape::Oblate { .. } => "from `earth.equatorial_radius_m` and `earth.polar_radius_m`",
+        Shape::Spherical { .. } | Shape::Flat { .. } => "from `earth.radius_m`",
     }
 }
