@@ -301,9 +301,15 @@ impl Shooting {
             return Ok((o.mission, o.flight, true));
         }
         drop(ahead);
+        let (mission, flight) = self.flown_for_output(x)?;
+        Ok((mission, flight, false))
+    }
+
+    /// Design `x` flown from launch with the file's own output sampling.
+    fn flown_for_output(&self, x: &[f64]) -> Result<(Mission, Flight), ShootingError> {
         let mission = self.mission(x, false)?;
         let flight = mission::fly_sized(&mission, self.output_rows(&mission));
-        Ok((mission, flight, false))
+        Ok((mission, flight))
     }
 
     /// Buffer rows for flying mission `m` for output: as a nominal's when the file samples every
@@ -758,8 +764,7 @@ impl Nlp for Shooting {
             return;
         }
         // A design without a mission has its error reported when flown for output.
-        if let Ok(mission) = self.mission(&design, false) {
-            let flight = mission::fly_sized(&mission, self.output_rows(&mission));
+        if let Ok((mission, flight)) = self.flown_for_output(&design) {
             *self.output_ahead.lock().unwrap_or_else(|e| e.into_inner()) = Some(Output {
                 design,
                 mission,
