@@ -1,6 +1,7 @@
 //! The mission: its phases, the events that start them, the side events, their actions, and the
 //! flight that results. The runner that flies it is in `runner`, the rail ride before free flight in `rail`.
 
+mod buffers;
 mod rail;
 mod runner;
 
@@ -11,6 +12,7 @@ use crate::integrators::{Direction, Method, Settings};
 use crate::quantity::Quantity;
 use crate::steering::Steering;
 use crate::vehicle::{Aero, Vehicle};
+pub use buffers::recycle;
 use runner::{RunState, Runner, StepLog};
 
 /// What starts a phase.

@@ -94,6 +94,7 @@ impl<'m> Runner<'m> {
     /// hold `rows` records before they grow.
     pub(super) fn new(m: &'m Mission, log: StepLog<'m>, rows: usize) -> Runner<'m> {
         let record = matches!(log, StepLog::Record(_));
+        let (records, downrange_m) = super::buffers::records(rows);
         let first = &m.phases[0];
         Runner {
             m,
@@ -127,9 +128,9 @@ impl<'m> Runner<'m> {
             flight: Flight {
                 status: Status::Completed,
                 reason: String::new(),
-                records: Vec::with_capacity(rows),
+                records,
                 events: Vec::new(),
-                downrange_m: Vec::with_capacity(rows),
+                downrange_m,
                 propellant_used_kg: 0.0,
                 peaks: Peaks::default(),
                 phase_start_delta_v_m_s: Vec::new(),
@@ -138,7 +139,7 @@ impl<'m> Runner<'m> {
             },
             resumes: record.then(Vec::new),
             log,
-            rows: Vec::with_capacity(rows),
+            rows: super::buffers::points(rows),
         }
     }
 
@@ -165,6 +166,7 @@ impl<'m> Runner<'m> {
     }
 
     pub(super) fn finish(mut self) -> Flight {
+        super::buffers::give_points(std::mem::take(&mut self.rows));
         self.flight.propellant_used_kg = self.s.stages.iter().map(|s| s.used_kg).sum();
         if let (Status::Completed, Some(t0)) = (self.flight.status, self.s.held_since_s) {
             self.flight.status = Status::NoLiftoff;

@@ -22,6 +22,11 @@ pub trait Nlp: Sync {
         let _ = base;
         self.evaluate(x)
     }
+    /// Called at each point a line search accepts, before anything else there: a model may
+    /// let go of what it kept of the other points it evaluated, which no step from `x` returns to.
+    fn accepted(&self, x: &[f64]) {
+        let _ = x;
+    }
     /// Called at each point a line search accepts: a model whose discretization was chosen at
     /// an earlier point (adaptive steps, replayed) may choose it afresh at `x` if it has grown
     /// inaccurate there, and says so (the evaluations at `x` then change).
@@ -69,6 +74,9 @@ impl<T: Nlp + ?Sized> Nlp for &T {
     }
     fn evaluate_perturbed(&self, x: &[f64], base: &[f64]) -> Result<Evaluation, EvalError> {
         (**self).evaluate_perturbed(x, base)
+    }
+    fn accepted(&self, x: &[f64]) {
+        (**self).accepted(x)
     }
     fn refresh(&self, x: &[f64]) -> bool {
         (**self).refresh(x)

@@ -67,7 +67,8 @@ const OUTPUT_FLIGHT_COST: f64 = 1.0;
 const STEP_ERROR_LIMIT: f64 = 10.0;
 
 /// Nominals kept: with spare threads a line search flies two trial points at once, and the
-/// one accepted need not be the newest.
+/// one accepted need not be the newest. Once a point is accepted only its own is kept
+/// ([`Nlp::accepted`]), and the others' buffers go to the next flights.
 const KEPT_NOMINALS: usize = 4;
 
 /// What a shooting evaluation can report besides numbers.
@@ -362,7 +363,7 @@ impl Shooting {
         // The list only ever holds finished flights, so a panic elsewhere leaves it usable.
         let mut kept = self.nominals.lock().unwrap_or_else(|e| e.into_inner());
         if kept.len() == KEPT_NOMINALS {
-            kept.remove(0);
+            release(kept.remove(0));
         }
         kept.push(n.clone());
         Ok(n)
@@ -382,11 +383,11 @@ impl Shooting {
             recorded: mission::fly_recording(&m, self.rows()),
         });
         check(&n.recorded.flight)?;
-        *reference = Some(n);
-        self.nominals
-            .lock()
-            .unwrap_or_else(|e| e.into_inner())
-            .clear();
+        if let Some(before) = reference.replace(n) {
+            release(before);
+        }
+        let dropped = std::mem::take(&mut *self.nominals.lock().unwrap_or_else(|e| e.into_inner()));
+        dropped.into_iter().for_each(release);
         Ok(())
     }
 
@@ -530,7 +531,10 @@ impl Shooting {
         x: &[f64],
         base: &[f64],
     ) -> Result<(f64, Vec<f64>, Vec<f64>), ShootingError> {
-        self.values(x, completed(self.flown(x, Some(base))?)?.flight())
+        let flown = completed(self.flown(x, Some(base))?)?;
+        let values = self.values(x, flown.flight());
+        flown.recycle();
+        values
     }
 
     /// The objective and constraints of design `x` from its flight.
@@ -701,6 +705,20 @@ impl Flown {
             Flown::Nominal(n) => &n.recorded.flight,
         }
     }
+
+    /// Hands an own flight's buffers to the next flights ([`mission::recycle`]).
+    fn recycle(self) {
+        if let Flown::Own(f) = self {
+            mission::recycle(f);
+        }
+    }
+}
+
+/// Hands a nominal's buffers to the next flights once nothing else holds it.
+fn release(n: Arc<Nominal>) {
+    if let Ok(n) = Arc::try_unwrap(n) {
+        mission::recycle(n.recorded.flight);
+    }
 }
 
 impl Nlp for Shooting {
@@ -749,6 +767,19 @@ impl Nlp for Shooting {
         self.scaled(self.evaluate_physical_perturbed(&self.unscale(y), &self.unscale(base)))
     }
 
+    fn accepted(&self, y: &[f64]) {
+        let x = self.unscale(y);
+        let others: Vec<Arc<Nominal>> = {
+            let mut kept = self.nominals.lock().unwrap_or_else(|e| e.into_inner());
+            let (own, others) = std::mem::take(&mut *kept)
+                .into_iter()
+                .partition(|n| same_point(&n.design, &x));
+            *kept = own;
+            others
+        };
+        others.into_iter().for_each(release);
+    }
+
     fn refresh(&self, y: &[f64]) -> bool {
         Shooting::refresh(self, &self.unscale(y))
     }
@@ -765,11 +796,15 @@ impl Nlp for Shooting {
         }
         // A design without a mission has its error reported when flown for output.
         if let Ok((mission, flight)) = self.flown_for_output(&design) {
-            *self.output_ahead.lock().unwrap_or_else(|e| e.into_inner()) = Some(Output {
+            let mut ahead = self.output_ahead.lock().unwrap_or_else(|e| e.into_inner());
+            let before = ahead.replace(Output {
                 design,
                 mission,
                 flight,
             });
+            if let Some(o) = before {
+                mission::recycle(o.flight);
+            }
         }
     }
 

@@ -197,6 +197,9 @@ impl Sqp {
         eval: Evaluation,
         merit: f64,
     ) -> Result<Settled, Error> {
+        if let Some(p) = problem.problem.as_ref() {
+            p.accepted(x);
+        }
         let (eval, merit) = if problem.problem.as_ref().is_some_and(|p| p.refresh(x)) {
             self.discretized_at = Some(x.to_vec());
             // Neighbours flown ahead on the old discretization no longer apply.

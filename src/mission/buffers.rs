@@ -1,0 +1,107 @@
+//! Spare buffers of finished flights. A flight records every step into buffers of hundreds of
+//! kilobytes to megabytes, and fresh memory costs a page fault a page (about 5 us on a virtual
+//! machine: a quarter of a short optimization's time on 2 threads), so flights fill the buffers
+//! of the flights done before them.
+
+use std::sync::Mutex;
+
+use super::{Flight, Record};
+use crate::dynamics::Point;
+
+/// Spares kept of each kind.
+const SPARES: usize = 4;
+
+static RECORDS: Mutex<Vec<(Vec<Record>, Vec<f64>)>> = Mutex::new(Vec::new());
+static POINTS: Mutex<Vec<Vec<Point>>> = Mutex::new(Vec::new());
+
+/// The spare that best holds `rows`: the smallest that does, else the largest.
+fn take<T>(spares: &Mutex<Vec<T>>, capacity: impl Fn(&T) -> usize, rows: usize) -> Option<T> {
+    let mut spares = spares.lock().unwrap_or_else(|e| e.into_inner());
+    let holding = (0..spares.len())
+        .filter(|&k| capacity(&spares[k]) >= rows)
+        .min_by_key(|&k| capacity(&spares[k]));
+    let k = holding.or_else(|| (0..spares.len()).max_by_key(|&k| capacity(&spares[k])))?;
+    Some(spares.swap_remove(k))
+}
+
+/// Keeps `spare` (emptied) for a later flight, and the largest [`SPARES`] of its kind.
+fn give<T>(spares: &Mutex<Vec<T>>, capacity: impl Fn(&T) -> usize, spare: T) {
+    if capacity(&spare) == 0 {
+        return;
+    }
+    let mut spares = spares.lock().unwrap_or_else(|e| e.into_inner());
+    spares.push(spare);
+    if spares.len() > SPARES {
+        let smallest = (0..spares.len())
+            .min_by_key(|&k| capacity(&spares[k]))
+            .expect("spares");
+        spares.swap_remove(smallest);
+    }
+}
+
+/// Empty buffers for a flight's records and downrange distances, with room for `rows`.
+pub(super) fn records(rows: usize) -> (Vec<Record>, Vec<f64>) {
+    match take(&RECORDS, |(r, _)| r.capacity(), rows) {
+        Some((mut records, mut downrange)) => {
+            records.reserve(rows);
+            downrange.reserve(rows);
+            (records, downrange)
+        }
+        None => (Vec::with_capacity(rows), Vec::with_capacity(rows)),
+    }
+}
+
+/// An empty buffer for a segment's rows, with room for `rows`.
+pub(super) fn points(rows: usize) -> Vec<Point> {
+    match take(&POINTS, Vec::capacity, rows) {
+        Some(mut points) => {
+            points.reserve(rows);
+            points
+        }
+        None => Vec::with_capacity(rows),
+    }
+}
+
+/// Keeps a segment's row buffer for a later flight.
+pub(super) fn give_points(mut points: Vec<Point>) {
+    points.clear();
+    give(&POINTS, Vec::capacity, points);
+}
+
+/// Hands `flight`'s record buffers to the flights after it; its records are dropped.
+pub fn recycle(flight: Flight) {
+    let (mut records, mut downrange) = (flight.records, flight.downrange_m);
+    records.clear();
+    downrange.clear();
+    give(&RECORDS, |(r, _)| r.capacity(), (records, downrange));
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The smallest spare that holds the rows is taken, else the largest; the smallest is let
+    /// go beyond `SPARES`.
+    #[test]
+    fn the_spare_that_best_holds_the_rows_is_taken() {
+        let spares = Mutex::new(Vec::new());
+        let cap = |v: &Vec<u8>| v.capacity();
+        for c in [10, 40, 20, 30, 50] {
+            give(&spares, cap, Vec::<u8>::with_capacity(c));
+        }
+        let kept: Vec<usize> = spares
+            .lock()
+            .unwrap()
+            .iter()
+            .map(|v| v.capacity())
+            .collect();
+        assert_eq!(kept.len(), SPARES);
+        assert!(!kept.contains(&10), "{kept:?}");
+        assert!(take(&spares, cap, 25).unwrap().capacity() >= 30);
+        assert!(take(&spares, cap, 25).unwrap().capacity() >= 40);
+        // None holds 100: the largest left.
+        assert!(take(&spares, cap, 100).unwrap().capacity() >= 50);
+        assert!(take(&spares, cap, 1).unwrap().capacity() >= 20);
+        assert!(take(&spares, cap, 1).is_none());
+    }
+}
