@@ -11,6 +11,9 @@ use crate::dynamics::Point;
 /// Spares kept of each kind.
 const SPARES: usize = 4;
 
+/// The largest buffer kept as a spare: a larger one (a flight of a million rows) is freed.
+const MAX_SPARE_BYTES: usize = 64 << 20;
+
 static RECORDS: Mutex<Vec<(Vec<Record>, Vec<f64>)>> = Mutex::new(Vec::new());
 static POINTS: Mutex<Vec<Vec<Point>>> = Mutex::new(Vec::new());
 
@@ -62,18 +65,27 @@ pub(super) fn points(rows: usize) -> Vec<Point> {
     }
 }
 
+/// Whether a buffer of `capacity` elements of `T` is small enough to keep.
+fn keepable<T>(capacity: usize) -> bool {
+    capacity.saturating_mul(std::mem::size_of::<T>()) <= MAX_SPARE_BYTES
+}
+
 /// Keeps a segment's row buffer for a later flight.
 pub(super) fn give_points(mut points: Vec<Point>) {
-    points.clear();
-    give(&POINTS, Vec::capacity, points);
+    if keepable::<Point>(points.capacity()) {
+        points.clear();
+        give(&POINTS, Vec::capacity, points);
+    }
 }
 
 /// Hands `flight`'s record buffers to the flights after it; its records are dropped.
 pub fn recycle(flight: Flight) {
     let (mut records, mut downrange) = (flight.records, flight.downrange_m);
-    records.clear();
-    downrange.clear();
-    give(&RECORDS, |(r, _)| r.capacity(), (records, downrange));
+    if keepable::<Record>(records.capacity()) {
+        records.clear();
+        downrange.clear();
+        give(&RECORDS, |(r, _)| r.capacity(), (records, downrange));
+    }
 }
 
 #[cfg(test)]
@@ -103,5 +115,17 @@ mod tests {
         assert!(take(&spares, cap, 100).unwrap().capacity() >= 50);
         assert!(take(&spares, cap, 1).unwrap().capacity() >= 20);
         assert!(take(&spares, cap, 1).is_none());
+    }
+
+    /// A buffer beyond `MAX_SPARE_BYTES` is freed, not kept.
+    #[test]
+    fn a_buffer_too_large_to_keep_is_freed() {
+        assert!(keepable::<Record>(
+            MAX_SPARE_BYTES / std::mem::size_of::<Record>()
+        ));
+        assert!(!keepable::<Record>(
+            MAX_SPARE_BYTES / std::mem::size_of::<Record>() + 1
+        ));
+        assert!(!keepable::<Point>(usize::MAX));
     }
 }
