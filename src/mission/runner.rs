@@ -85,7 +85,9 @@ pub(super) struct Runner<'m> {
     /// Filled when recording: the state just before each phase (after the first) starts.
     pub(super) resumes: Option<Vec<Resume>>,
     pub(super) log: StepLog<'m>,
-    /// A segment's rows before they are recorded (kept from segment to segment).
+    /// A segment's samples before they are recorded, when it samples at an interval or on a
+    /// path grid (kept from segment to segment); a flight recording every step records it as
+    /// it is taken.
     rows: Vec<Point>,
 }
 
@@ -179,46 +181,11 @@ impl<'m> Runner<'m> {
     }
 
     pub(super) fn segment(&self) -> Segment<'_> {
-        let m = self.m;
-        let engines = m
-            .vehicle
-            .stages
-            .iter()
-            .zip(&self.s.stages)
-            .filter(|(_, s)| s.burning)
-            .map(|(stage, s)| Burning {
-                engine: &stage.engine,
-                throttle: s.throttle,
-                t_start: self.s.t,
-                burn_time_before_s: s.burn_time_s,
-            })
-            .collect();
-        let aero = match self.s.aero {
-            AeroChoice::Off => None,
-            AeroChoice::Model(i) => Some(&m.aero[i]),
-        };
-        Segment::new(
-            &m.env,
-            aero,
-            engines,
-            &self.s.steering,
-            self.s.steering_start_s,
-        )
+        segment(self.m, &self.s)
     }
 
     pub(super) fn record(&mut self, p: Point) {
-        let dr = match (self.flight.records.last(), self.flight.downrange_m.last()) {
-            (Some(prev), Some(&d)) => {
-                d + 0.5 * (prev.point.x.r_m + p.x.r_m) * (p.x.nu_rad - prev.point.x.nu_rad)
-            }
-            _ => 0.0,
-        };
-        self.flight.downrange_m.push(dr);
-        self.flight.peaks.add(p.t, &p.x, &p.f);
-        self.flight.records.push(Record {
-            phase: self.s.phase,
-            point: p,
-        });
+        record(&mut self.flight, self.s.phase, p);
     }
 
     pub(super) fn event(&mut self, name: String) {
@@ -765,7 +732,7 @@ impl<'m> Runner<'m> {
         let first_step = self.s.first_step_s.take();
         let mut rows = std::mem::take(&mut self.rows);
         // (After a hold on the pad, the segment's engines are timed from the lift-off.)
-        let seg = self.segment();
+        let seg = segment(m, &self.s);
         let surface = m.env.earth.reference_radius();
         let impact =
             |t: f64, x: &State| seg.with_forces(t, x, |f| f.altitude_m) - m.impact_altitude_m;
@@ -845,6 +812,9 @@ impl<'m> Runner<'m> {
         let mut peaks = self.flight.peaks;
         let max_rows = MAX_OUTPUT_ROWS.saturating_sub(self.flight.records.len());
         let mut last_step = None;
+        // Every step is recorded as it is taken; samples wait for the segment's end.
+        let (phase, before) = (self.s.phase, self.flight.records.len());
+        let flight = &mut self.flight;
         let result = integrators::integrate_steps(
             &seg,
             self.s.t,
@@ -857,7 +827,9 @@ impl<'m> Runner<'m> {
             &mut |step| {
                 last_step = Some(*step);
                 match interval {
-                    None if rows.len() < max_rows => rows.push(seg.point(step.t1, &step.x1)),
+                    None if flight.records.len() - before < max_rows => {
+                        record(flight, phase, seg.point(step.t1, &step.x1))
+                    }
                     None => {}
                     Some(dt) => {
                         seg.with_forces(step.t1, &step.x1, |f| peaks.add(step.t1, &step.x1, f));
@@ -874,8 +846,10 @@ impl<'m> Runner<'m> {
                 }
             },
         );
-        if rows.len() >= max_rows {
-            self.flight.peaks = peaks;
+        if rows.len().max(self.flight.records.len() - before) >= max_rows {
+            if interval.is_some() {
+                self.flight.peaks = peaks;
+            }
             for p in rows {
                 self.record(p);
             }
@@ -894,7 +868,9 @@ impl<'m> Runner<'m> {
         let outcome = match result {
             Ok(o) => o,
             Err(e) => {
-                self.flight.peaks = peaks;
+                if interval.is_some() {
+                    self.flight.peaks = peaks;
+                }
                 for p in rows {
                     self.record(p);
                 }
@@ -938,7 +914,9 @@ impl<'m> Runner<'m> {
         }
         self.keep_steps(steps);
         self.flight.tapered.extend(tapered);
-        self.flight.peaks = peaks;
+        if interval.is_some() {
+            self.flight.peaks = peaks;
+        }
         for p in rows.drain(..) {
             self.record(p);
         }
@@ -1047,4 +1025,40 @@ mod tests {
         let step = |t: f64| if t < 10.0 { -2.0 } else { 3.0 };
         assert_eq!(jump_at(&step, 10.0 + 4e-10, 1e-9, 100.0), Some(5.0));
     }
+}
+
+/// The segment flown from state `s` of mission `m`: its burning engines, aerodynamics and
+/// steering.
+fn segment<'a>(m: &'a Mission, s: &'a RunState) -> Segment<'a> {
+    let engines = m
+        .vehicle
+        .stages
+        .iter()
+        .zip(&s.stages)
+        .filter(|(_, st)| st.burning)
+        .map(|(stage, st)| Burning {
+            engine: &stage.engine,
+            throttle: st.throttle,
+            t_start: s.t,
+            burn_time_before_s: st.burn_time_s,
+        })
+        .collect();
+    let aero = match s.aero {
+        AeroChoice::Off => None,
+        AeroChoice::Model(i) => Some(&m.aero[i]),
+    };
+    Segment::new(&m.env, aero, engines, &s.steering, s.steering_start_s)
+}
+
+/// Records point `p` of phase `phase` in `flight`, with its downrange distance and peaks.
+fn record(flight: &mut Flight, phase: usize, p: Point) {
+    let dr = match (flight.records.last(), flight.downrange_m.last()) {
+        (Some(prev), Some(&d)) => {
+            d + 0.5 * (prev.point.x.r_m + p.x.r_m) * (p.x.nu_rad - prev.point.x.nu_rad)
+        }
+        _ => 0.0,
+    };
+    flight.downrange_m.push(dr);
+    flight.peaks.add(p.t, &p.x, &p.f);
+    flight.records.push(Record { phase, point: p });
 }
