@@ -1010,23 +1010,6 @@ enum SegmentEnd {
     Impact,
 }
 
-#[cfg(test)]
-mod tests {
-    use super::jump_at;
-
-    #[test]
-    fn jump_at_tells_a_jump_from_a_steep_crossing() {
-        // A smooth crossing, however steep, and a step of 5 located within 1e-9 s of it.
-        assert_eq!(jump_at(&|t: f64| 1e6 * (t - 10.0), 10.0, 1e-9, 0.0), None);
-        assert_eq!(
-            jump_at(&|t: f64| (t - 10.0).sin(), 10.0 + 4e-10, 1e-9, 0.0),
-            None
-        );
-        let step = |t: f64| if t < 10.0 { -2.0 } else { 3.0 };
-        assert_eq!(jump_at(&step, 10.0 + 4e-10, 1e-9, 100.0), Some(5.0));
-    }
-}
-
 /// The segment flown from state `s` of mission `m`: its burning engines, aerodynamics and
 /// steering.
 fn segment<'a>(m: &'a Mission, s: &'a RunState) -> Segment<'a> {
@@ -1061,4 +1044,21 @@ fn record(flight: &mut Flight, phase: usize, p: Point) {
     flight.downrange_m.push(dr);
     flight.peaks.add(p.t, &p.x, &p.f);
     flight.records.push(Record { phase, point: p });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::jump_at;
+
+    #[test]
+    fn jump_at_tells_a_jump_from_a_steep_crossing() {
+        // A smooth crossing, however steep, and a step of 5 located within 1e-9 s of it.
+        assert_eq!(jump_at(&|t: f64| 1e6 * (t - 10.0), 10.0, 1e-9, 0.0), None);
+        assert_eq!(
+            jump_at(&|t: f64| (t - 10.0).sin(), 10.0 + 4e-10, 1e-9, 0.0),
+            None
+        );
+        let step = |t: f64| if t < 10.0 { -2.0 } else { 3.0 };
+        assert_eq!(jump_at(&step, 10.0 + 4e-10, 1e-9, 100.0), Some(5.0));
+    }
 }
