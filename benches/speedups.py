@@ -3,7 +3,7 @@
 runs the file on 1 and on 2 threads back to back (in alternating order), so that the machine's
 drift over the minutes of a run hits both alike, and the ratio of their solver times
 (`wall_time_s`) is taken per pair. Prints the Markdown table of results/BENCHMARKS.md: per file,
-the median ratio with its quartiles, and the bound whole flights allow where one is known.
+the median ratio with its quartiles, and the median solver times on 1 and on 2 threads.
 
     N=21 python3 benches/speedups.py [BINARY] [problems/x.toml ...]
 """
