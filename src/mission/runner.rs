@@ -808,11 +808,10 @@ impl<'m> Runner<'m> {
         };
         let mut samples = 1.0;
         rows.clear();
-        // Between output samples the peaks are still taken at every step.
-        let mut peaks = self.flight.peaks;
         let max_rows = MAX_OUTPUT_ROWS.saturating_sub(self.flight.records.len());
         let mut last_step = None;
-        // Every step is recorded as it is taken; samples wait for the segment's end.
+        // Every step is recorded as it is taken; samples wait for the segment's end, and between
+        // them the peaks are still taken at every step.
         let (phase, before) = (self.s.phase, self.flight.records.len());
         let flight = &mut self.flight;
         let result = integrators::integrate_steps(
@@ -832,7 +831,9 @@ impl<'m> Runner<'m> {
                     }
                     None => {}
                     Some(dt) => {
-                        seg.with_forces(step.t1, &step.x1, |f| peaks.add(step.t1, &step.x1, f));
+                        seg.with_forces(step.t1, &step.x1, |f| {
+                            flight.peaks.add(step.t1, &step.x1, f)
+                        });
                         while next_sample < step.t1 && rows.len() < max_rows {
                             rows.push(seg.point(next_sample, &step.state_at(next_sample)));
                             if grid {
@@ -847,9 +848,6 @@ impl<'m> Runner<'m> {
             },
         );
         if rows.len().max(self.flight.records.len() - before) >= max_rows {
-            if interval.is_some() {
-                self.flight.peaks = peaks;
-            }
             for p in rows {
                 self.record(p);
             }
@@ -868,9 +866,6 @@ impl<'m> Runner<'m> {
         let outcome = match result {
             Ok(o) => o,
             Err(e) => {
-                if interval.is_some() {
-                    self.flight.peaks = peaks;
-                }
                 for p in rows {
                     self.record(p);
                 }
@@ -914,9 +909,6 @@ impl<'m> Runner<'m> {
         }
         self.keep_steps(steps);
         self.flight.tapered.extend(tapered);
-        if interval.is_some() {
-            self.flight.peaks = peaks;
-        }
         for p in rows.drain(..) {
             self.record(p);
         }
