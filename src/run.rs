@@ -3,7 +3,7 @@
 
 use crate::mission::{self, Status};
 use crate::optimizer::formulation::PathConstraint;
-use crate::optimizer::{self, sqp, OptimizeError, Optimum, Options};
+use crate::optimizer::{self, sqp, OptimizeError, Optimum, Options, OutputFlight};
 use crate::output::{self, OutputError, Summary};
 use crate::plots;
 use crate::problem::Problem;
@@ -256,7 +256,8 @@ fn timing_json(opt: &optimizer::Optimum) -> serde_json::Value {
         "derivatives_s": t.derivatives_s,
         "qp_s": t.qp_s,
         "final_flight_s": opt.final_flight_s,
-        "final_flight_ahead": opt.final_flight_ahead,
+        "final_flight_ahead": opt.final_flight == OutputFlight::Ahead,
+        "final_flight_from_nominal": opt.final_flight == OutputFlight::Nominal,
         "other_s": (opt.wall_time_s - parts.iter().sum::<f64>()).max(0.0),
     })
 }

@@ -118,9 +118,13 @@ fn the_wall_time_is_accounted_for_by_its_parts() {
         "qp_s",
         "final_flight_s",
     ];
+    // Picked up, not flown: flown ahead, or recorded with the optimum's nominal.
     let ahead = t["final_flight_ahead"]
         .as_bool()
-        .expect("timing.final_flight_ahead");
+        .expect("timing.final_flight_ahead")
+        || t["final_flight_from_nominal"]
+            .as_bool()
+            .expect("timing.final_flight_from_nominal");
     for k in parts {
         assert!(
             part(k) > 0.0 || (k == "final_flight_s" && ahead && part(k) == 0.0),

@@ -6,9 +6,10 @@ use std::path::Path;
 use std::process::Command;
 
 /// `ascent optimize <problem>` on `threads` threads: its folder's files but the run's own
-/// timings, which `summary.json` and `report.html` carry; and whether the optimum was flown for
-/// output ahead, beside the derivatives there.
-fn optimized(problem: &str, threads: usize, out: &Path) -> (Vec<(String, Vec<u8>)>, bool) {
+/// timings, which `summary.json` and `report.html` carry; and where the optimum's flight for
+/// output came from: "ahead" (flown beside the derivatives there), "nominal" (recorded with its
+/// nominal) or "after".
+fn optimized(problem: &str, threads: usize, out: &Path) -> (Vec<(String, Vec<u8>)>, &'static str) {
     let file = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("problems")
         .join(problem);
@@ -38,7 +39,16 @@ fn optimized(problem: &str, threads: usize, out: &Path) -> (Vec<(String, Vec<u8>
                 let o = s["optimization"].as_object_mut().unwrap();
                 assert_eq!(o["status"], "converged", "{problem} on {threads} threads");
                 o.remove("wall_time_s");
-                ahead = o["timing"]["final_flight_ahead"].as_bool();
+                let timing = &o["timing"];
+                ahead = match (
+                    timing["final_flight_ahead"].as_bool(),
+                    timing["final_flight_from_nominal"].as_bool(),
+                ) {
+                    (Some(true), Some(false)) => Some("ahead"),
+                    (Some(false), Some(true)) => Some("nominal"),
+                    (Some(false), Some(false)) => Some("after"),
+                    other => panic!("{problem}: final flight {other:?}"),
+                };
                 o.remove("timing");
                 bytes = serde_json::to_vec(&s).unwrap();
             }
@@ -49,15 +59,16 @@ fn optimized(problem: &str, threads: usize, out: &Path) -> (Vec<(String, Vec<u8>
     (files, ahead.expect("timing.final_flight_ahead"))
 }
 
-/// The same bytes on 1, 2 and 3 threads; whether the optimum was flown ahead on 2.
-fn same_bytes_on_one_two_and_three_threads(problem: &str) -> bool {
+/// The same bytes on 1, 2 and 3 threads; where the optimum's output flight came from on 1 and
+/// on 2.
+fn same_bytes_on_one_two_and_three_threads(problem: &str) -> (&'static str, &'static str) {
     let tmp = tempfile::tempdir().unwrap();
-    let (one, ahead) = optimized(problem, 1, &tmp.path().join("1"));
-    assert!(
-        !ahead,
+    let (one, on_one) = optimized(problem, 1, &tmp.path().join("1"));
+    assert_ne!(
+        on_one, "ahead",
         "{problem}: flown ahead on 1 thread, which has none to spare"
     );
-    let mut ahead_on_two = false;
+    let mut on_two = on_one;
     for name in [
         "trajectory.csv",
         "history.csv",
@@ -67,8 +78,10 @@ fn same_bytes_on_one_two_and_three_threads(problem: &str) -> bool {
         assert!(one.iter().any(|(n, _)| n == name), "{problem}: no {name}");
     }
     for threads in [2, 3] {
-        let (other, ahead) = optimized(problem, threads, &tmp.path().join(threads.to_string()));
-        ahead_on_two |= threads == 2 && ahead;
+        let (other, from) = optimized(problem, threads, &tmp.path().join(threads.to_string()));
+        if threads == 2 {
+            on_two = from;
+        }
         assert_eq!(
             one.iter().map(|f| &f.0).collect::<Vec<_>>(),
             other.iter().map(|f| &f.0).collect::<Vec<_>>()
@@ -77,7 +90,7 @@ fn same_bytes_on_one_two_and_three_threads(problem: &str) -> bool {
             assert!(a == b, "{problem}: {name} differs on {threads} threads");
         }
     }
-    ahead_on_two
+    (on_one, on_two)
 }
 
 #[test]
@@ -88,18 +101,32 @@ fn a_dormand_prince_optimization_writes_the_same_bytes_on_one_two_and_three_thre
 
 #[test]
 fn an_optimum_flown_for_output_ahead_writes_the_same_bytes_as_one_flown_after() {
-    // Three variables: beside each trial its neighbour of a whole flight, then another whole
-    // one and one of 0.04 of a flight, which leave the second thread a whole flight's time.
-    assert!(
-        same_bytes_on_one_two_and_three_threads("leo_meo_electric.toml"),
-        "the optimum was not flown ahead on 2 threads"
+    // On Dormand-Prince steps (the nominals replay another design's), the output flight is
+    // flown; 5 whole flights a pass leave the second thread a whole flight's time.
+    assert_eq!(
+        same_bytes_on_one_two_and_three_threads("flat_earth_linear_tangent_law.toml"),
+        ("after", "ahead")
     );
 }
 
 #[test]
 fn a_fixed_step_optimization_writes_the_same_bytes_on_one_two_and_three_threads() {
-    // Second-order corrections and backtracked steps, flown ahead on spare threads.
-    same_bytes_on_one_two_and_three_threads("two_stage_parking_orbit.toml");
+    // Second-order corrections and backtracked steps, flown ahead on spare threads; 15
+    // iterations, past the nominals that sample for output, so the output flight is flown.
+    assert_eq!(
+        same_bytes_on_one_two_and_three_threads("two_stage_parking_orbit.toml"),
+        ("after", "after")
+    );
+}
+
+#[test]
+fn a_short_fixed_step_optimization_takes_its_output_flight_from_its_nominal_on_any_threads() {
+    // Three iterations: every nominal samples for output beside every step, and the optimum's
+    // gives the flight the file's sampling flies.
+    assert_eq!(
+        same_bytes_on_one_two_and_three_threads("leo_meo_two_burn.toml"),
+        ("nominal", "nominal")
+    );
 }
 
 #[test]

@@ -14,7 +14,12 @@ const SPARES: usize = 4;
 /// The largest buffer kept as a spare: a larger one (a flight of a million rows) is freed.
 const MAX_SPARE_BYTES: usize = 64 << 20;
 
-static RECORDS: Mutex<Vec<(Vec<Record>, Vec<f64>)>> = Mutex::new(Vec::new());
+type Buffers = Mutex<Vec<(Vec<Record>, Vec<f64>)>>;
+
+static RECORDS: Buffers = Mutex::new(Vec::new());
+/// Those of flights sampled beside every step ([`super::fly_recording_sampled`]), a fraction
+/// of the size: kept apart, so that neither kind takes the other's.
+static SAMPLED: Buffers = Mutex::new(Vec::new());
 static POINTS: Mutex<Vec<Vec<Point>>> = Mutex::new(Vec::new());
 
 /// The spare that best holds `rows`: the smallest that does, else the largest.
@@ -44,7 +49,16 @@ fn give<T>(spares: &Mutex<Vec<T>>, capacity: impl Fn(&T) -> usize, spare: T) {
 
 /// Empty buffers for a flight's records and downrange distances, with room for `rows`.
 pub(super) fn records(rows: usize) -> (Vec<Record>, Vec<f64>) {
-    match take(&RECORDS, |(r, _)| r.capacity(), rows) {
+    records_of(&RECORDS, rows)
+}
+
+/// [`records`] for a flight sampled beside every step.
+pub(super) fn sampled(rows: usize) -> (Vec<Record>, Vec<f64>) {
+    records_of(&SAMPLED, rows)
+}
+
+fn records_of(spares: &Buffers, rows: usize) -> (Vec<Record>, Vec<f64>) {
+    match take(spares, |(r, _)| r.capacity(), rows) {
         Some((mut records, mut downrange)) => {
             records.reserve(rows);
             downrange.reserve(rows);
@@ -80,11 +94,20 @@ pub(super) fn give_points(mut points: Vec<Point>) {
 
 /// Hands `flight`'s record buffers to the flights after it; its records are dropped.
 pub fn recycle(flight: Flight) {
+    recycle_into(&RECORDS, flight);
+}
+
+/// [`recycle`] for a flight sampled beside every step.
+pub fn recycle_sampled(flight: Flight) {
+    recycle_into(&SAMPLED, flight);
+}
+
+fn recycle_into(spares: &Buffers, flight: Flight) {
     let (mut records, mut downrange) = (flight.records, flight.downrange_m);
     if keepable::<Record>(records.capacity()) {
         records.clear();
         downrange.clear();
-        give(&RECORDS, |(r, _)| r.capacity(), (records, downrange));
+        give(spares, |(r, _)| r.capacity(), (records, downrange));
     }
 }
 

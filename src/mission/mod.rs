@@ -12,7 +12,7 @@ use crate::integrators::{Direction, Method, Settings};
 use crate::quantity::Quantity;
 use crate::steering::Steering;
 use crate::vehicle::{Aero, Vehicle};
-pub use buffers::recycle;
+pub use buffers::{recycle, recycle_sampled};
 use runner::{RunState, Runner, StepLog};
 
 /// What starts a phase.
@@ -279,6 +279,9 @@ pub struct Recorded {
     /// Dormand-Prince's step grids (`integrators::Steps`), integration by integration (empty
     /// for fixed steps).
     steps: Arc<Vec<Vec<f64>>>,
+    /// The same flight as sampled at an output interval ([`fly_recording_sampled`]), if asked
+    /// for and the flight completed.
+    pub output: Option<Flight>,
 }
 
 impl Recorded {
@@ -320,7 +323,20 @@ pub fn fly_sized(m: &Mission, rows: usize) -> Flight {
 /// Fly from launch, recording (see [`Recorded`]). `rows`: the records expected, if known (a
 /// similar flight's, see [`expected_rows`]), so that the buffers are sized once.
 pub fn fly_recording(m: &Mission, rows: usize) -> Recorded {
+    recording(Runner::new(m, StepLog::Record(Vec::new()), rows))
+}
+
+/// [`fly_recording`] of a mission that records every step (no output interval, no path grid),
+/// which also records the flight as the same mission with `output.interval_s = dt` flies it, to
+/// the bit ([`Recorded::output`], buffers for `output_rows`): the flight for output without
+/// flying it again.
+pub fn fly_recording_sampled(m: &Mission, rows: usize, dt: f64, output_rows: usize) -> Recorded {
     let mut run = Runner::new(m, StepLog::Record(Vec::new()), rows);
+    run.sample_also(dt, output_rows);
+    recording(run)
+}
+
+fn recording(mut run: Runner<'_>) -> Recorded {
     run.start_phase(0);
     run.fly();
     let resumes = run.resumes.take().unwrap_or_default();
@@ -328,8 +344,11 @@ pub fn fly_recording(m: &Mission, rows: usize) -> Recorded {
         StepLog::Record(steps) => steps,
         _ => Vec::new(),
     };
+    let sampled = run.output.take();
+    let flight = run.finish();
     Recorded {
-        flight: run.finish(),
+        output: sampled.and_then(|o| o.finish(&flight)),
+        flight,
         resumes,
         steps: Arc::new(steps),
     }
@@ -349,6 +368,7 @@ pub fn fly_replaying(m: &Mission, near: &Recorded, rows: usize) -> Recorded {
         flight: run.finish(),
         resumes,
         steps: near.steps.clone(),
+        output: None,
     }
 }
 

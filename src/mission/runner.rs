@@ -89,6 +89,38 @@ pub(super) struct Runner<'m> {
     /// path grid (kept from segment to segment); a flight recording every step records it as
     /// it is taken.
     rows: Vec<Point>,
+    /// Beside a flight recording every step, its records at an output interval.
+    pub(super) output: Option<Sampling>,
+}
+
+/// What a flight sampled at interval `dt` (`Mission::output_interval_s`) records, taken beside
+/// a flight that records every step: the two take the same steps and events, so these are that
+/// flight's records, downrange and peaks, taken in the order it takes them.
+pub(super) struct Sampling {
+    dt: f64,
+    flight: Flight,
+    rows: Vec<Point>,
+    /// False once it outgrew [`MAX_OUTPUT_ROWS`], which fails a sampled flight.
+    whole: bool,
+}
+
+impl Sampling {
+    /// The sampled flight, with what it shares with `every_step` (its end, events, propellant),
+    /// if it followed that whole flight to its completion.
+    pub(super) fn finish(mut self, every_step: &Flight) -> Option<Flight> {
+        super::buffers::give_points(std::mem::take(&mut self.rows));
+        if !self.whole || every_step.status != Status::Completed {
+            super::buffers::recycle_sampled(self.flight);
+            return None;
+        }
+        let f = &mut self.flight;
+        f.status = every_step.status;
+        f.reason.clone_from(&every_step.reason);
+        f.events.clone_from(&every_step.events);
+        f.propellant_used_kg = every_step.propellant_used_kg;
+        f.step_error = every_step.step_error;
+        Some(self.flight)
+    }
 }
 
 impl<'m> Runner<'m> {
@@ -127,22 +159,25 @@ impl<'m> Runner<'m> {
                 last_step_s: 0.0,
                 first_step_s: None,
             },
-            flight: Flight {
-                status: Status::Completed,
-                reason: String::new(),
-                records,
-                events: Vec::new(),
-                downrange_m,
-                propellant_used_kg: 0.0,
-                peaks: Peaks::default(),
-                phase_start_delta_v_m_s: Vec::new(),
-                step_error: 0.0,
-                tapered: Vec::new(),
-            },
+            flight: launched(records, downrange_m),
             resumes: record.then(Vec::new),
             log,
             rows: super::buffers::points(rows),
+            output: None,
         }
+    }
+
+    /// Records the flight also as sampled at `dt` ([`Sampling`]), in buffers for `rows`. Only
+    /// a flight that records every step (no output interval, no path grid) can.
+    pub(super) fn sample_also(&mut self, dt: f64, rows: usize) {
+        debug_assert!(self.m.output_interval_s.is_none() && self.m.path_grid.is_none());
+        let (records, downrange_m) = super::buffers::sampled(rows);
+        self.output = Some(Sampling {
+            dt,
+            flight: launched(records, downrange_m),
+            rows: super::buffers::points(0),
+            whole: true,
+        });
     }
 
     /// The step grid of the next integration, which this counts.
@@ -185,6 +220,9 @@ impl<'m> Runner<'m> {
     }
 
     pub(super) fn record(&mut self, p: Point) {
+        if let Some(o) = &mut self.output {
+            record(&mut o.flight, self.s.phase, p.clone());
+        }
         record(&mut self.flight, self.s.phase, p);
     }
 
@@ -267,6 +305,10 @@ impl<'m> Runner<'m> {
         self.flight
             .phase_start_delta_v_m_s
             .push(self.flight.peaks.delta_v_m_s);
+        if let Some(o) = &mut self.output {
+            let f = &mut o.flight;
+            f.phase_start_delta_v_m_s.push(f.peaks.delta_v_m_s);
+        }
         let p = self.segment().point(self.s.t, &self.s.x);
         self.record(p);
     }
@@ -718,6 +760,9 @@ impl<'m> Runner<'m> {
         let (t0, x0) = (self.s.t, self.s.x);
         let f0 = self.segment().forces(t0, &x0);
         self.flight.peaks.restart_thrust(t0, &x0, &f0);
+        if let Some(o) = &mut self.output {
+            o.flight.peaks.restart_thrust(t0, &x0, &f0);
+        }
         let ground = self.grounded(&self.segment());
         match ground {
             Ground::Free => {}
@@ -811,9 +856,20 @@ impl<'m> Runner<'m> {
         let max_rows = MAX_OUTPUT_ROWS.saturating_sub(self.flight.records.len());
         let mut last_step = None;
         // Every step is recorded as it is taken; samples wait for the segment's end, and between
-        // them the peaks are still taken at every step.
+        // them the peaks are still taken at every step. A sampling beside every step does as
+        // that flight would.
         let (phase, before) = (self.s.phase, self.flight.records.len());
         let flight = &mut self.flight;
+        let mut output = self.output.as_mut().filter(|o| o.whole);
+        let output_rows = output.as_ref().map_or(0, |o| {
+            MAX_OUTPUT_ROWS.saturating_sub(o.flight.records.len())
+        });
+        let mut next_output = output
+            .as_ref()
+            .map_or(0.0, |o| (t0 / o.dt).floor() * o.dt + o.dt);
+        if let Some(o) = output.as_mut() {
+            o.rows.clear();
+        }
         let result = integrators::integrate_steps(
             &seg,
             self.s.t,
@@ -826,10 +882,21 @@ impl<'m> Runner<'m> {
             &mut |step| {
                 last_step = Some(*step);
                 match interval {
-                    None if flight.records.len() - before < max_rows => {
-                        record(flight, phase, seg.point(step.t1, &step.x1))
+                    None => {
+                        if flight.records.len() - before < max_rows {
+                            record(flight, phase, seg.point(step.t1, &step.x1));
+                        }
+                        if let Some(o) = output.as_mut() {
+                            seg.with_forces(step.t1, &step.x1, |f| {
+                                o.flight.peaks.add(step.t1, &step.x1, f)
+                            });
+                            while next_output < step.t1 && o.rows.len() < output_rows {
+                                o.rows
+                                    .push(seg.point(next_output, &step.state_at(next_output)));
+                                next_output += o.dt;
+                            }
+                        }
                     }
-                    None => {}
                     Some(dt) => {
                         seg.with_forces(step.t1, &step.x1, |f| {
                             flight.peaks.add(step.t1, &step.x1, f)
@@ -906,6 +973,16 @@ impl<'m> Runner<'m> {
         };
         if interval.is_some() && rows.last().is_none_or(|p| p.t < outcome.t) {
             rows.push(seg.point(outcome.t, &outcome.x));
+        }
+        if let Some(o) = self.output.as_mut().filter(|o| o.whole) {
+            // As a sampled flight: too many rows fail it; else the segment's end closes them.
+            o.whole = o.rows.len() < output_rows;
+            if o.whole && o.rows.last().is_none_or(|p| p.t < outcome.t) {
+                o.rows.push(seg.point(outcome.t, &outcome.x));
+            }
+            for p in o.rows.drain(..) {
+                record(&mut o.flight, phase, p);
+            }
         }
         self.keep_steps(steps);
         self.flight.tapered.extend(tapered);
@@ -1023,6 +1100,22 @@ fn segment<'a>(m: &'a Mission, s: &'a RunState) -> Segment<'a> {
         AeroChoice::Model(i) => Some(&m.aero[i]),
     };
     Segment::new(&m.env, aero, engines, &s.steering, s.steering_start_s)
+}
+
+/// A flight at launch, recording into `records` and `downrange_m`.
+fn launched(records: Vec<Record>, downrange_m: Vec<f64>) -> Flight {
+    Flight {
+        status: Status::Completed,
+        reason: String::new(),
+        records,
+        events: Vec::new(),
+        downrange_m,
+        propellant_used_kg: 0.0,
+        peaks: Peaks::default(),
+        phase_start_delta_v_m_s: Vec::new(),
+        step_error: 0.0,
+        tapered: Vec::new(),
+    }
 }
 
 /// Records point `p` of phase `phase` in `flight`, with its downrange distance and peaks.

@@ -12,6 +12,7 @@ pub mod sqp;
 use crate::mission::{Flight, Mission};
 use formulation::Formulation;
 use nlp::Nlp;
+pub use shooting::OutputFlight;
 use shooting::{Shooting, ShootingError};
 use sqp::{IterRecord, ProgressFn, SqpResult, SqpSettings, SqpStatus};
 
@@ -29,9 +30,10 @@ pub struct Optimum {
     /// optimum for output (the SQP's share is `result.timing`).
     pub setup_s: f64,
     pub final_flight_s: f64,
-    /// The optimum was flown for output ahead, where a thread waited beside its derivatives:
-    /// `final_flight_s` is then only the time taken to pick it up.
-    pub final_flight_ahead: bool,
+    /// Where the optimum's flight for output came from: flown after the SQP, ahead (where a
+    /// thread waited beside its derivatives) or with its nominal; `final_flight_s` is then only
+    /// the time taken to pick it up.
+    pub final_flight: OutputFlight,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -127,7 +129,7 @@ pub fn optimize(
     let design = shooting.unscale(&result.x);
     // Fly the final design with the file's own output sampling, unless flown ahead.
     let flying = std::time::Instant::now();
-    let (mission, flight, final_flight_ahead) = shooting.fly_output(&design)?;
+    let (mission, flight, final_flight) = shooting.fly_output(&design)?;
     let final_flight_s = flying.elapsed().as_secs_f64();
     Ok(Optimum {
         shooting,
@@ -138,7 +140,7 @@ pub fn optimize(
         wall_time_s: start.elapsed().as_secs_f64(),
         setup_s,
         final_flight_s,
-        final_flight_ahead,
+        final_flight,
     })
 }
 

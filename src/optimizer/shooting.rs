@@ -11,6 +11,7 @@ use crate::design::{Law, Settled, Start, Target};
 use crate::interp::Interp;
 use crate::mission::{self, Flight, Mission, PathGrid, Status};
 use crate::steering::TableVariable;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 
 /// A design flown as a nominal, and its recorded flight.
@@ -48,6 +49,22 @@ pub struct Shooting {
     pub settings: Settings,
     /// The last design flown for output ahead of the run's end ([`Nlp::prepare_last_point`]).
     output_ahead: Mutex<Option<Output>>,
+    /// The file's output interval (s), if it samples at one.
+    output_interval_s: Option<f64>,
+    /// Nominals flown so far that could sample beside every step ([`SAMPLED_NOMINALS`]).
+    nominals_flown: AtomicUsize,
+}
+
+/// Where the optimum's flight for output came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum OutputFlight {
+    /// Flown after the SQP.
+    After,
+    /// Flown ahead, beside the derivatives at the optimum ([`Nlp::prepare_last_point`]).
+    Ahead,
+    /// Recorded with the optimum's nominal flight, which records every step
+    /// ([`mission::fly_recording_sampled`]).
+    Nominal,
 }
 
 /// A design flown with the file's own output sampling.
@@ -65,6 +82,12 @@ const OUTPUT_FLIGHT_COST: f64 = 1.0;
 /// Largest error estimate of a replayed step, relative to the tolerance, before the steps are
 /// chosen afresh (error control accepts up to 1).
 const STEP_ERROR_LIMIT: f64 = 10.0;
+
+/// Nominals that also record the file's output sampling, from the first: a run that ends
+/// within them (a short one, where a flight counts) takes the flight for output from its last
+/// nominal; a longer one pays this many samplings at most (a few hundredths to a quarter of a
+/// flight each, the finer the output interval against the steps the more), not one a nominal.
+const SAMPLED_NOMINALS: usize = 4;
 
 /// Nominals kept: with spare threads a line search flies two trial points at once, and the
 /// one accepted need not be the newest. Once a point is accepted only its own is kept
@@ -246,6 +269,8 @@ impl Shooting {
             objective_scale: 1.0,
             settings: f.settings,
             output_ahead: Mutex::new(None),
+            output_interval_s: mission.output_interval_s,
+            nominals_flown: AtomicUsize::new(0),
         };
         if shooting.adaptive {
             shooting.knot_start = knot_starts(&shooting.start);
@@ -294,16 +319,26 @@ impl Shooting {
         sign * scaled * self.objective_scale
     }
 
-    /// Design `x` flown with the file's own output sampling, and whether that flight was made
-    /// ahead, beside the derivatives there.
-    pub fn fly_output(&self, x: &[f64]) -> Result<(Mission, Flight, bool), ShootingError> {
+    /// Design `x` flown with the file's own output sampling, and where that flight came from.
+    pub fn fly_output(&self, x: &[f64]) -> Result<(Mission, Flight, OutputFlight), ShootingError> {
+        if let Some(flight) = self.kept(x).and_then(|n| n.recorded.output.clone()) {
+            return Ok((self.mission(x, false)?, flight, OutputFlight::Nominal));
+        }
         let mut ahead = self.output_ahead.lock().unwrap_or_else(|e| e.into_inner());
         if let Some(o) = ahead.take_if(|o| same_point(&o.design, x)) {
-            return Ok((o.mission, o.flight, true));
+            return Ok((o.mission, o.flight, OutputFlight::Ahead));
         }
         drop(ahead);
         let (mission, flight) = self.flown_for_output(x)?;
-        Ok((mission, flight, false))
+        Ok((mission, flight, OutputFlight::After))
+    }
+
+    /// The output interval the nominals sample beside every step, if they can: on fixed steps,
+    /// where they record every step (without a path grid) on the steps the file's own flight
+    /// takes. (An adaptive mission's nominals replay another design's steps.)
+    fn sampled_beside(&self) -> Option<f64> {
+        self.output_interval_s
+            .filter(|_| !self.adaptive && self.path_grid.is_none())
     }
 
     /// Design `x` flown from launch with the file's own output sampling.
@@ -317,9 +352,14 @@ impl Shooting {
     /// step, else one per output interval over the newest nominal's flight, with its events, up
     /// to twice its records (finer sampling grows the buffers as it goes).
     fn output_rows(&self, m: &Mission) -> usize {
-        let Some(dt) = m.output_interval_s else {
-            return self.rows();
-        };
+        match m.output_interval_s {
+            Some(dt) => self.sampled_rows(dt),
+            None => self.rows(),
+        }
+    }
+
+    /// Buffer rows for a flight sampled every `dt`, as [`Shooting::output_rows`].
+    fn sampled_rows(&self, dt: f64) -> usize {
         let Some(n) = self.newest() else {
             return 0;
         };
@@ -352,9 +392,15 @@ impl Shooting {
         }
         let rows = self.rows();
         let m = self.mission(x, true)?;
-        let recorded = match self.reference() {
-            Some(r) => mission::fly_replaying(&m, &r.recorded, rows),
-            None => mission::fly_recording(&m, rows),
+        // Nominals flown at once count in the order they come, which changes where the output
+        // flight comes from, never what it is.
+        let sampled = self
+            .sampled_beside()
+            .filter(|_| self.nominals_flown.fetch_add(1, Ordering::Relaxed) < SAMPLED_NOMINALS);
+        let recorded = match (self.reference(), sampled) {
+            (Some(r), _) => mission::fly_replaying(&m, &r.recorded, rows),
+            (None, Some(dt)) => mission::fly_recording_sampled(&m, rows, dt, self.sampled_rows(dt)),
+            (None, None) => mission::fly_recording(&m, rows),
         };
         let n = Arc::new(Nominal {
             design: x.to_vec(),
@@ -718,6 +764,9 @@ impl Flown {
 fn release(n: Arc<Nominal>) {
     if let Ok(n) = Arc::try_unwrap(n) {
         mission::recycle(n.recorded.flight);
+        if let Some(output) = n.recorded.output {
+            mission::recycle_sampled(output);
+        }
     }
 }
 
@@ -785,7 +834,10 @@ impl Nlp for Shooting {
     }
 
     fn last_point_cost(&self) -> Option<f64> {
-        Some(OUTPUT_FLIGHT_COST)
+        // The point whose derivatives are formed is the newest nominal's (the one accepted): if
+        // it sampled beside every step, the output flight comes with it.
+        let sampled = self.newest().is_some_and(|n| n.recorded.output.is_some());
+        (!sampled).then_some(OUTPUT_FLIGHT_COST)
     }
 
     fn prepare_last_point(&self, y: &[f64]) {
