@@ -321,7 +321,7 @@ impl Shooting {
 
     /// Design `x` flown with the file's own output sampling, and where that flight came from.
     pub fn fly_output(&self, x: &[f64]) -> Result<(Mission, Flight, OutputFlight), ShootingError> {
-        if let Some(flight) = self.kept(x).and_then(|n| n.recorded.output.clone()) {
+        if let Some(flight) = self.sampled_output(x) {
             return Ok((self.mission(x, false)?, flight, OutputFlight::Nominal));
         }
         let mut ahead = self.output_ahead.lock().unwrap_or_else(|e| e.into_inner());
@@ -331,6 +331,17 @@ impl Shooting {
         drop(ahead);
         let (mission, flight) = self.flown_for_output(x)?;
         Ok((mission, flight, OutputFlight::After))
+    }
+
+    /// The output sampling recorded beside the kept nominal of `x`, if any: taken from it when
+    /// nothing else holds that nominal (the run has ended), else a copy.
+    fn sampled_output(&self, x: &[f64]) -> Option<Flight> {
+        let mut kept = self.nominals.lock().unwrap_or_else(|e| e.into_inner());
+        let n = kept.iter_mut().rev().find(|n| same_point(&n.design, x))?;
+        match Arc::get_mut(n) {
+            Some(n) => n.recorded.output.take(),
+            None => n.recorded.output.clone(),
+        }
     }
 
     /// The output interval the nominals sample beside every step, if they can: on fixed steps,
