@@ -31,8 +31,8 @@ pub struct Optimum {
     pub setup_s: f64,
     pub final_flight_s: f64,
     /// Where the optimum's flight for output came from: flown after the SQP, ahead (where a
-    /// thread waited beside its derivatives) or with its nominal; `final_flight_s` is then only
-    /// the time taken to pick it up.
+    /// thread waited beside its derivatives) or with its nominal. For the last two,
+    /// `final_flight_s` is only the time taken to pick it up.
     pub final_flight: OutputFlight,
 }
 
@@ -127,7 +127,8 @@ pub fn optimize(
     let ahead = ahead.unwrap_or_default();
     let result = sqp::solve_from(&shooting, &y0, &settings, options.progress, ahead)?;
     let design = shooting.unscale(&result.x);
-    // Fly the final design with the file's own output sampling, unless flown ahead.
+    // The final design with the file's own output sampling: flown now, unless flown ahead or
+    // recorded with its nominal.
     let flying = std::time::Instant::now();
     let (mission, flight, final_flight) = shooting.fly_output(&design)?;
     let final_flight_s = flying.elapsed().as_secs_f64();
