@@ -9,7 +9,7 @@ use super::{
 };
 use crate::dynamics::{Burning, Point, Segment, State};
 use crate::integrators::{
-    self, Direction, Event, IntegrationError, Method, Settings, Steps, Stop, System,
+    self, Direction, Event, IntegrationError, Method, Settings, Step, Steps, Stop, System,
 };
 use crate::quantity::Quantity;
 use crate::steering::Steering;
@@ -846,12 +846,7 @@ impl<'m> Runner<'m> {
             (None, Some(dt)) => (Some(dt), false),
             (None, None) => (None, false),
         };
-        let mut next_sample = match interval {
-            Some(dt) if grid => t0 + dt,
-            Some(dt) => (t0 / dt).floor() * dt + dt,
-            None => t0,
-        };
-        let mut samples = 1.0;
+        let mut sampler = interval.map(|dt| Sampler::new(dt, grid, t0));
         rows.clear();
         let max_rows = MAX_OUTPUT_ROWS.saturating_sub(self.flight.records.len());
         let mut last_step = None;
@@ -864,9 +859,7 @@ impl<'m> Runner<'m> {
         let output_rows = output.as_ref().map_or(0, |o| {
             MAX_OUTPUT_ROWS.saturating_sub(o.flight.records.len())
         });
-        let mut next_output = output
-            .as_ref()
-            .map_or(0.0, |o| (t0 / o.dt).floor() * o.dt + o.dt);
+        let mut output_sampler = output.as_ref().map(|o| Sampler::new(o.dt, false, t0));
         if let Some(o) = output.as_mut() {
             o.rows.clear();
         }
@@ -881,35 +874,19 @@ impl<'m> Runner<'m> {
             &events,
             &mut |step| {
                 last_step = Some(*step);
-                match interval {
+                match sampler.as_mut() {
                     None => {
                         if flight.records.len() - before < max_rows {
                             record(flight, phase, seg.point(step.t1, &step.x1));
                         }
-                        if let Some(o) = output.as_mut() {
-                            seg.with_forces(step.t1, &step.x1, |f| {
-                                o.flight.peaks.add(step.t1, &step.x1, f)
-                            });
-                            while next_output < step.t1 && o.rows.len() < output_rows {
-                                o.rows
-                                    .push(seg.point(next_output, &step.state_at(next_output)));
-                                next_output += o.dt;
-                            }
+                        if let (Some(o), Some(beside)) = (output.as_mut(), output_sampler.as_mut())
+                        {
+                            let f = &mut o.flight;
+                            beside.step(&seg, step, &mut f.peaks, &mut o.rows, output_rows);
                         }
                     }
-                    Some(dt) => {
-                        seg.with_forces(step.t1, &step.x1, |f| {
-                            flight.peaks.add(step.t1, &step.x1, f)
-                        });
-                        while next_sample < step.t1 && rows.len() < max_rows {
-                            rows.push(seg.point(next_sample, &step.state_at(next_sample)));
-                            if grid {
-                                samples += 1.0;
-                                next_sample = t0 + samples * dt;
-                            } else {
-                                next_sample += dt;
-                            }
-                        }
+                    Some(sampler) => {
+                        sampler.step(&seg, step, &mut flight.peaks, &mut rows, max_rows)
                     }
                 }
             },
@@ -971,14 +948,14 @@ impl<'m> Runner<'m> {
             )),
             _ => None,
         };
-        if interval.is_some() && rows.last().is_none_or(|p| p.t < outcome.t) {
-            rows.push(seg.point(outcome.t, &outcome.x));
+        if interval.is_some() {
+            close_samples(&mut rows, &seg, outcome.t, &outcome.x);
         }
         if let Some(o) = self.output.as_mut().filter(|o| o.whole) {
             // As a sampled flight: too many rows fail it; else the segment's end closes them.
             o.whole = o.rows.len() < output_rows;
-            if o.whole && o.rows.last().is_none_or(|p| p.t < outcome.t) {
-                o.rows.push(seg.point(outcome.t, &outcome.x));
+            if o.whole {
+                close_samples(&mut o.rows, &seg, outcome.t, &outcome.x);
             }
             for p in o.rows.drain(..) {
                 record(&mut o.flight, phase, p);
@@ -1100,6 +1077,62 @@ fn segment<'a>(m: &'a Mission, s: &'a RunState) -> Segment<'a> {
         AeroChoice::Model(i) => Some(&m.aero[i]),
     };
     Segment::new(&m.env, aero, engines, &s.steering, s.steering_start_s)
+}
+
+/// Samples a segment at an interval: every `dt` from its start `t0` on a path grid, else at the
+/// multiples of `dt`.
+struct Sampler {
+    dt: f64,
+    grid: bool,
+    t0: f64,
+    next: f64,
+    samples: f64,
+}
+
+impl Sampler {
+    fn new(dt: f64, grid: bool, t0: f64) -> Sampler {
+        let next = if grid {
+            t0 + dt
+        } else {
+            (t0 / dt).floor() * dt + dt
+        };
+        Sampler {
+            dt,
+            grid,
+            t0,
+            next,
+            samples: 1.0,
+        }
+    }
+
+    /// What a sampled flight does at each step: the peaks at its end, and the samples before
+    /// its end into `rows` (up to `limit` of them).
+    fn step(
+        &mut self,
+        seg: &Segment,
+        step: &Step<State>,
+        peaks: &mut Peaks,
+        rows: &mut Vec<Point>,
+        limit: usize,
+    ) {
+        seg.with_forces(step.t1, &step.x1, |f| peaks.add(step.t1, &step.x1, f));
+        while self.next < step.t1 && rows.len() < limit {
+            rows.push(seg.point(self.next, &step.state_at(self.next)));
+            if self.grid {
+                self.samples += 1.0;
+                self.next = self.t0 + self.samples * self.dt;
+            } else {
+                self.next += self.dt;
+            }
+        }
+    }
+}
+
+/// A segment's samples closed at its end (t, x), unless the last is there.
+fn close_samples(rows: &mut Vec<Point>, seg: &Segment, t: f64, x: &State) {
+    if rows.last().is_none_or(|p| p.t < t) {
+        rows.push(seg.point(t, x));
+    }
 }
 
 /// A flight at launch, recording into `records` and `downrange_m`.
