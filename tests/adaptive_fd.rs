@@ -11,32 +11,13 @@ use ascent::optimizer::shooting::Shooting;
 use ascent::optimizer::sqp::SqpStatus;
 use ascent::optimizer::{self, Optimum};
 use ascent::problem::{self, Problem};
-use std::path::{Path, PathBuf};
+use common::{problems_dir, shipped, vertical_launch};
+use std::path::Path;
 
-fn problems_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("problems")
-}
+mod common;
 
 fn load(name: &str) -> Problem {
     problem::load(&problems_dir().join(name)).expect("shipped problem loads")
-}
-
-/// Every shipped problem file: problems/, problems/nesc/, problems/templates/.
-fn shipped() -> Vec<Problem> {
-    let mut files = Vec::new();
-    for dir in ["", "nesc", "templates"] {
-        for e in std::fs::read_dir(problems_dir().join(dir)).unwrap() {
-            let p = e.unwrap().path();
-            if p.extension().is_some_and(|x| x == "toml") {
-                files.push(p);
-            }
-        }
-    }
-    files.sort();
-    files
-        .iter()
-        .map(|f| problem::load(f).expect("shipped problem loads"))
-        .collect()
 }
 
 /// The shipped optimizations, by path in problems/.
@@ -128,13 +109,8 @@ fn replayed_at_the_recorded_design_every_shipped_flight_is_the_recorded_one_to_t
     // events, every start condition), and a launch held on the pad for 67 s: a flight on the
     // grid recorded by error control ends as the recorded flight does, to round-off; replayed
     // from each of its phases' starts, the same mission flies that flight to the bit.
-    let held = "name = \"held\"\n[earth]\nmodel = \"spherical\"\nradius_m = 6378137.0\n\
-        [launch]\nkind = \"ground\"\nlatitude_deg = 0.0\n[vehicle]\n[[vehicle.stages]]\n\
-        name = \"s1\"\ndry_mass_kg = 1000.0\npropellant_mass_kg = 500.0\nthrust_vac_n = 12000.0\n\
-        isp_vac_s = 300.0\n[[phases]]\nname = \"lift\"\nstart = { time_s = 0.0 }\n\
-        ignite = [\"s1\"]\nsteering = { law = \"vertical\" }\n[[phases]]\nname = \"end\"\n\
-        start = { time_s = 100.0 }\nterminate = true\n";
-    let held = problem::parse(held, "held.toml").unwrap();
+    let held = vertical_launch("held", 500.0, 12000.0, "");
+    let held = problem::parse(&held, "held.toml").unwrap();
     let mut missions: Vec<Mission> = vec![held.mission];
     for p in shipped() {
         missions.push(dormand_prince(&p.mission, 1e-10, 10.0));

@@ -4,32 +4,12 @@
 //! sampling flies, to the bit, in everything written from it.
 
 use ascent::integrators::Vector;
-use ascent::mission::{self, Flight, Mission};
+use ascent::mission::{self, Flight};
 use ascent::output;
 use ascent::problem;
-use std::path::{Path, PathBuf};
+use common::{problems_dir, shipped, vertical_launch};
 
-fn problems_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("problems")
-}
-
-/// Every shipped problem's mission: problems/, problems/nesc/, problems/templates/.
-fn shipped() -> Vec<Mission> {
-    let mut files = Vec::new();
-    for dir in ["", "nesc", "templates"] {
-        for e in std::fs::read_dir(problems_dir().join(dir)).unwrap() {
-            let p = e.unwrap().path();
-            if p.extension().is_some_and(|x| x == "toml") {
-                files.push(p);
-            }
-        }
-    }
-    files.sort();
-    files
-        .iter()
-        .map(|f| problem::load(f).expect("shipped problem loads").mission)
-        .collect()
-}
+mod common;
 
 fn bits(v: &[f64]) -> Vec<u64> {
     v.iter().map(|x| x.to_bits()).collect()
@@ -69,14 +49,9 @@ fn every_shipped_flight_sampled_beside_every_step_is_the_flight_its_sampling_fli
     // Every shipped mission that samples at an interval (fixed steps and Dormand-Prince, rail
     // launches, coasts, burns to depletion, side events), and a launch held on the pad: flown
     // recording every step and sampled beside, against flown with the file's sampling.
-    let held = "name = \"held\"\n[earth]\nmodel = \"spherical\"\nradius_m = 6378137.0\n\
-        [launch]\nkind = \"ground\"\nlatitude_deg = 0.0\n[vehicle]\n[[vehicle.stages]]\n\
-        name = \"s1\"\ndry_mass_kg = 1000.0\npropellant_mass_kg = 500.0\nthrust_vac_n = 12000.0\n\
-        isp_vac_s = 300.0\n[[phases]]\nname = \"lift\"\nstart = { time_s = 0.0 }\n\
-        ignite = [\"s1\"]\nsteering = { law = \"vertical\" }\n[[phases]]\nname = \"end\"\n\
-        start = { time_s = 100.0 }\nterminate = true\n[output]\ninterval_s = 7.0\n";
-    let mut missions = vec![problem::parse(held, "held.toml").unwrap().mission];
-    missions.extend(shipped());
+    let held = vertical_launch("held", 500.0, 12000.0, "[output]\ninterval_s = 7.0\n");
+    let mut missions = vec![problem::parse(&held, "held.toml").unwrap().mission];
+    missions.extend(shipped().into_iter().map(|p| p.mission));
     let mut sampled = 0;
     for m in &missions {
         let Some(dt) = m.output_interval_s else {
@@ -117,13 +92,8 @@ fn every_shipped_flight_sampled_beside_every_step_is_the_flight_its_sampling_fli
 fn a_flight_that_fails_gives_no_sampled_flight() {
     // Without propellant enough to climb, the vehicle is held on the pad until it burns out:
     // the flight fails, and what it sampled is not a flight to write.
-    let text = "name = \"stuck\"\n[earth]\nmodel = \"spherical\"\nradius_m = 6378137.0\n\
-        [launch]\nkind = \"ground\"\nlatitude_deg = 0.0\n[vehicle]\n[[vehicle.stages]]\n\
-        name = \"s1\"\ndry_mass_kg = 1000.0\npropellant_mass_kg = 50.0\nthrust_vac_n = 5000.0\n\
-        isp_vac_s = 300.0\n[[phases]]\nname = \"lift\"\nstart = { time_s = 0.0 }\n\
-        ignite = [\"s1\"]\nsteering = { law = \"vertical\" }\n[[phases]]\nname = \"end\"\n\
-        start = { time_s = 100.0 }\nterminate = true\n";
-    let m = problem::parse(text, "stuck.toml").unwrap().mission;
+    let text = vertical_launch("stuck", 50.0, 5000.0, "");
+    let m = problem::parse(&text, "stuck.toml").unwrap().mission;
     let recorded = mission::fly_recording_sampled(&m, 0, 5.0, 0);
     assert_ne!(recorded.flight.status, mission::Status::Completed);
     assert!(recorded.output.is_none());
