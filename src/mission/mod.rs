@@ -117,6 +117,20 @@ pub struct Mission {
     /// Adaptive integrations end at the steering's kinks in time (table knots), and a new one
     /// starts there: the flight can then be resumed at each ([`fly_near_from`]).
     pub split_at_kinks: bool,
+    /// Which samples a flight keeps as records.
+    pub keep: Keep,
+}
+
+/// Which of its samples (integrator steps, or the output or path sampling) a flight keeps as
+/// records. Peaks, delta-v and downrange are taken at every sample either way.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Keep {
+    #[default]
+    All,
+    /// The first and the last of each phase: all a design's final and phase-start values read
+    /// (a flight flown only for them writes a few records instead of one a step). No path-grid
+    /// weights ([`Flight::tapered`]) are kept.
+    Ends,
 }
 
 /// Records on a grid of each segment's own time, whatever the integrator's steps: path limits

@@ -4,8 +4,8 @@
 //! thrust exceeds its weight).
 
 use super::{
-    describe, AeroChoice, EventRecord, Flight, Mission, Peaks, Record, Resume, Status, Trigger,
-    MAX_OUTPUT_ROWS,
+    describe, AeroChoice, EventRecord, Flight, Keep, Mission, Peaks, Record, Resume, Status,
+    Trigger, MAX_OUTPUT_ROWS,
 };
 use crate::dynamics::{Burning, Point, Segment, State};
 use crate::integrators::{
@@ -48,6 +48,8 @@ pub(super) struct RunState {
     /// when it goes on from a kink where the last one ended.
     pub(super) last_step_s: f64,
     pub(super) first_step_s: Option<f64>,
+    /// Some sample so far climbed (Vr > 0).
+    pub(super) climbed: bool,
 }
 
 /// What a flight does with its integrations' Dormand-Prince step grids.
@@ -91,6 +93,10 @@ pub(super) struct Runner<'m> {
     rows: Vec<Point>,
     /// Beside a flight recording every step, its records at an output interval.
     pub(super) output: Option<Sampling>,
+    /// Which samples become records ([`Mission::keep`]; all, for a recording flight).
+    keep: Keep,
+    /// Samples taken so far, kept as records or not.
+    taken: usize,
 }
 
 /// What a flight sampled at interval `dt` (`Mission::output_interval_s`) records, taken beside
@@ -128,7 +134,15 @@ impl<'m> Runner<'m> {
     /// hold `rows` records before they grow.
     pub(super) fn new(m: &'m Mission, log: StepLog<'m>, rows: usize) -> Runner<'m> {
         let record = matches!(log, StepLog::Record(_));
-        let (records, downrange_m) = super::buffers::records(rows);
+        let keep = if record { Keep::All } else { m.keep };
+        let (records, downrange_m) = match keep {
+            Keep::All => super::buffers::records(rows),
+            // Two a phase: fresh, small buffers (a spare's megabytes would go untouched).
+            Keep::Ends => {
+                let rows = 2 * m.phases.len() + 1;
+                (Vec::with_capacity(rows), Vec::with_capacity(rows))
+            }
+        };
         let first = &m.phases[0];
         Runner {
             m,
@@ -158,12 +172,15 @@ impl<'m> Runner<'m> {
                 integrations: 0,
                 last_step_s: 0.0,
                 first_step_s: None,
+                climbed: false,
             },
             flight: launched(records, downrange_m),
             resumes: record.then(Vec::new),
             log,
             rows: super::buffers::points(rows),
             output: None,
+            keep,
+            taken: 0,
         }
     }
 
@@ -221,9 +238,11 @@ impl<'m> Runner<'m> {
 
     pub(super) fn record(&mut self, p: Point) {
         if let Some(o) = &mut self.output {
-            record(&mut o.flight, self.s.phase, p.clone());
+            record(&mut o.flight, self.s.phase, p.clone(), Keep::All);
         }
-        record(&mut self.flight, self.s.phase, p);
+        self.s.climbed |= p.x.vr_m_s > 0.0;
+        record(&mut self.flight, self.s.phase, p, self.keep);
+        self.taken += 1;
     }
 
     pub(super) fn event(&mut self, name: String) {
@@ -241,7 +260,7 @@ impl<'m> Runner<'m> {
                 phase,
                 kink,
                 state: self.s.clone(),
-                records: self.flight.records.len(),
+                records: self.taken,
                 events: self.flight.events.len(),
                 peaks: self.flight.peaks,
             });
@@ -251,12 +270,28 @@ impl<'m> Runner<'m> {
     /// Takes up `nominal`'s flight at its resume point `from`.
     pub(super) fn restore(&mut self, nominal: &Flight, from: &Resume) {
         self.s = from.state.clone();
-        self.flight
-            .records
-            .extend_from_slice(&nominal.records[..from.records]);
-        self.flight
-            .downrange_m
-            .extend_from_slice(&nominal.downrange_m[..from.records]);
+        let (records, downrange) = (
+            &nominal.records[..from.records],
+            &nominal.downrange_m[..from.records],
+        );
+        match self.keep {
+            Keep::All => {
+                self.flight.records.extend_from_slice(records);
+                self.flight.downrange_m.extend_from_slice(downrange);
+            }
+            // The records that flight would keep: each phase's first and last.
+            Keep::Ends => {
+                for (i, r) in records.iter().enumerate() {
+                    let first = i == 0 || records[i - 1].phase != r.phase;
+                    let last = records.get(i + 1).is_none_or(|n| n.phase != r.phase);
+                    if first || last {
+                        self.flight.records.push(r.clone());
+                        self.flight.downrange_m.push(downrange[i]);
+                    }
+                }
+            }
+        }
+        self.taken = from.records;
         self.flight.events = nominal.events[..from.events].to_vec();
         self.flight.peaks = from.peaks;
         self.flight.tapered = nominal
@@ -630,7 +665,7 @@ impl<'m> Runner<'m> {
         let x = &self.s.x;
         let pad_speed = env.earth.rotation_rad_s * x.r_m * env.plane.cos_inclination();
         let at_rest = x.vr_m_s == 0.0 && (x.vv_m_s - pad_speed).abs() <= 1e-6;
-        let on_pad = at_rest && self.flight.records.iter().all(|r| r.point.x.vr_m_s <= 0.0);
+        let on_pad = at_rest && !self.s.climbed;
         if on_pad && f.thrust_n > 0.0 {
             return Ground::Hold;
         }
@@ -848,12 +883,13 @@ impl<'m> Runner<'m> {
         };
         let mut sampler = interval.map(|dt| Sampler::new(dt, grid, t0));
         rows.clear();
-        let max_rows = MAX_OUTPUT_ROWS.saturating_sub(self.flight.records.len());
+        let max_rows = MAX_OUTPUT_ROWS.saturating_sub(self.taken);
         let mut last_step = None;
         // Every step is recorded as it is taken; samples wait for the segment's end, and between
         // them the peaks are still taken at every step. A sampling beside every step does as
         // that flight would.
-        let (phase, before) = (self.s.phase, self.flight.records.len());
+        let (phase, keep) = (self.s.phase, self.keep);
+        let (mut taken, mut climbed) = (0, false);
         let flight = &mut self.flight;
         let mut output = self.output.as_mut().filter(|o| o.whole);
         let output_rows = output.as_ref().map_or(0, |o| {
@@ -876,8 +912,10 @@ impl<'m> Runner<'m> {
                 last_step = Some(*step);
                 match sampler.as_mut() {
                     None => {
-                        if flight.records.len() - before < max_rows {
-                            record(flight, phase, seg.point(step.t1, &step.x1));
+                        if taken < max_rows {
+                            climbed |= step.x1.vr_m_s > 0.0;
+                            record(flight, phase, seg.point(step.t1, &step.x1), keep);
+                            taken += 1;
                         }
                         if let (Some(o), Some(beside)) = (output.as_mut(), output_sampler.as_mut())
                         {
@@ -891,7 +929,8 @@ impl<'m> Runner<'m> {
                 }
             },
         );
-        if rows.len().max(self.flight.records.len() - before) >= max_rows {
+        self.taken += taken;
+        if rows.len().max(taken) >= max_rows {
             for p in rows {
                 self.record(p);
             }
@@ -941,11 +980,10 @@ impl<'m> Runner<'m> {
             }
             _ => None,
         };
-        let tapered = match (grid, interval, rows.last()) {
-            (true, Some(dt), Some(last)) if outcome.t - last.t < dt => Some((
-                self.flight.records.len() + rows.len() - 1,
-                (outcome.t - last.t) / dt,
-            )),
+        let tapered = match (grid && keep == Keep::All, interval, rows.last()) {
+            (true, Some(dt), Some(last)) if outcome.t - last.t < dt => {
+                Some((self.taken + rows.len() - 1, (outcome.t - last.t) / dt))
+            }
             _ => None,
         };
         if interval.is_some() {
@@ -958,9 +996,10 @@ impl<'m> Runner<'m> {
                 close_samples(&mut o.rows, &seg, outcome.t, &outcome.x);
             }
             for p in o.rows.drain(..) {
-                record(&mut o.flight, phase, p);
+                record(&mut o.flight, phase, p, Keep::All);
             }
         }
+        self.s.climbed |= climbed;
         self.keep_steps(steps);
         self.flight.tapered.extend(tapered);
         for p in rows.drain(..) {
@@ -1151,17 +1190,30 @@ fn launched(records: Vec<Record>, downrange_m: Vec<f64>) -> Flight {
     }
 }
 
-/// Records point `p` of phase `phase` in `flight`, with its downrange distance and peaks.
-fn record(flight: &mut Flight, phase: usize, p: Point) {
+/// Records point `p` of phase `phase` in `flight`, with its downrange distance and peaks; under
+/// [`Keep::Ends`] in place of the last record when that is neither its phase's first nor of
+/// another phase.
+fn record(flight: &mut Flight, phase: usize, p: Point, keep: Keep) {
     let dr = match (flight.records.last(), flight.downrange_m.last()) {
         (Some(prev), Some(&d)) => {
             d + 0.5 * (prev.point.x.r_m + p.x.r_m) * (p.x.nu_rad - prev.point.x.nu_rad)
         }
         _ => 0.0,
     };
-    flight.downrange_m.push(dr);
     flight.peaks.add(p.t, &p.x, &p.f);
-    flight.records.push(Record { phase, point: p });
+    let r = Record { phase, point: p };
+    let n = flight.records.len();
+    if keep == Keep::Ends
+        && n >= 2
+        && flight.records[n - 1].phase == phase
+        && flight.records[n - 2].phase == phase
+    {
+        flight.records[n - 1] = r;
+        flight.downrange_m[n - 1] = dr;
+    } else {
+        flight.records.push(r);
+        flight.downrange_m.push(dr);
+    }
 }
 
 #[cfg(test)]

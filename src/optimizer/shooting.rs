@@ -9,7 +9,7 @@ use super::formulation::{
 use super::nlp::{same_point, EvalError, Evaluation, Nlp};
 use crate::design::{Law, Settled, Start, Target};
 use crate::interp::Interp;
-use crate::mission::{self, Flight, Mission, PathGrid, Status};
+use crate::mission::{self, Flight, Keep, Mission, PathGrid, Status};
 use crate::steering::TableVariable;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
@@ -517,7 +517,7 @@ impl Shooting {
 
     /// Fly design `x` from launch (on an adaptive mission, on the reference's steps).
     pub fn fly(&self, x: &[f64]) -> Result<(Mission, Flight), ShootingError> {
-        let flight = completed(self.flown(x, None)?)?.flight().clone();
+        let flight = completed(self.flown(x, None, Keep::All)?)?.flight().clone();
         Ok((self.mission(x, true)?, flight))
     }
 
@@ -529,12 +529,14 @@ impl Shooting {
         x: &[f64],
         base: &[f64],
     ) -> Result<(Mission, Flight), ShootingError> {
-        let flight = completed(self.flown(x, Some(base))?)?.flight().clone();
+        let flight = completed(self.flown(x, Some(base), Keep::All)?)?
+            .flight()
+            .clone();
         Ok((self.mission(x, true)?, flight))
     }
 
     /// Design `x` flown as a nominal, or as a perturbation of design `base` if given.
-    fn flown(&self, x: &[f64], base: Option<&[f64]>) -> Result<Flown, ShootingError> {
+    fn flown(&self, x: &[f64], base: Option<&[f64]>, keep: Keep) -> Result<Flown, ShootingError> {
         let Some(base) = base else {
             return Ok(Flown::Nominal(self.nominal(x)?));
         };
@@ -544,7 +546,8 @@ impl Shooting {
         if changed.is_empty() {
             return Ok(Flown::Nominal(self.nominal(base)?));
         }
-        let m = self.mission(x, true)?;
+        let mut m = self.mission(x, true)?;
+        m.keep = keep;
         if self.kept(base).is_none() {
             // The base's nominal is not flown (yet: this is flown beside it). From launch (on
             // an adaptive mission, on the reference's grid) the perturbation is the flight
@@ -578,7 +581,7 @@ impl Shooting {
 
     /// Unscaled objective value, equality and inequality constraints (scaled to order one).
     pub fn evaluate_physical(&self, x: &[f64]) -> Result<(f64, Vec<f64>, Vec<f64>), ShootingError> {
-        self.values(x, completed(self.flown(x, None)?)?.flight())
+        self.values(x, completed(self.flown(x, None, Keep::All)?)?.flight())
     }
 
     /// [`Shooting::evaluate_physical`] of `x`, a perturbation of `base`
@@ -588,9 +591,18 @@ impl Shooting {
         x: &[f64],
         base: &[f64],
     ) -> Result<(f64, Vec<f64>, Vec<f64>), ShootingError> {
-        let flown = completed(self.flown(x, Some(base))?)?;
+        // Without path limits the values read only each phase's first record and the last.
+        let keep = if self.path.is_empty() {
+            Keep::Ends
+        } else {
+            Keep::All
+        };
+        let flown = completed(self.flown(x, Some(base), keep)?)?;
         let values = self.values(x, flown.flight());
-        flown.recycle();
+        if keep == Keep::All {
+            // (A few records' buffers are not worth keeping: a flight would outgrow them.)
+            flown.recycle();
+        }
         values
     }
 

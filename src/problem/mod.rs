@@ -37,7 +37,7 @@ pub use vehicle::{
 
 use crate::design::DesignedLaw;
 use crate::dynamics::Environment;
-use crate::mission::Mission;
+use crate::mission::{Keep, Mission};
 use crate::optimizer::formulation::Formulation;
 use checks::{invalid, positive};
 use serde::Deserialize;
@@ -220,6 +220,7 @@ impl ProblemConfig {
             output_interval_s,
             path_grid: None,
             split_at_kinks: false,
+            keep: Keep::All,
         };
         Ok((mission, laws))
     }
