@@ -306,8 +306,12 @@ pub struct Forces {
 impl Forces {
     /// Body-axis specific force in g: thrust minus the axial parts of drag and lift.
     pub fn axial_accel_g(&self, mass_kg: f64) -> f64 {
-        let axial =
-            self.thrust_n - self.drag_n * self.alpha_rad.cos() + self.lift_n * self.alpha_rad.sin();
+        // Without lift and drag their terms are zeros: the thrust, to the bit, without the trig.
+        let axial = if self.drag_n == 0.0 && self.lift_n == 0.0 {
+            self.thrust_n
+        } else {
+            self.thrust_n - self.drag_n * self.alpha_rad.cos() + self.lift_n * self.alpha_rad.sin()
+        };
         axial / (mass_kg * G0)
     }
 }
@@ -540,36 +544,63 @@ fn wrap_angle(a: f64) -> f64 {
 
 impl System<State> for Segment<'_> {
     fn rhs(&self, t: f64, x: &State) -> State {
-        self.with_forces(t, x, |f| self.derivative(x, f))
+        let earth = &self.env.earth;
+        let flat_radius = earth.is_flat().then(|| earth.reference_radius());
+        self.with_forces(t, x, |f| derivative(x, f, flat_radius))
     }
 }
 
-impl Segment<'_> {
-    /// dX/dt from the forces at X (docs/physics.md §1).
-    fn derivative(&self, x: &State, f: &Forces) -> State {
+/// dX/dt from the forces at X (docs/physics.md §1), on a flat earth of radius `flat_radius` if
+/// given.
+fn derivative(x: &State, f: &Forces, flat_radius: Option<f64>) -> State {
+    let (l, d, th, m) = (f.lift_n, f.drag_n, f.thrust_n, x.mass_kg);
+    // With no force along or across the air path its direction does not matter (the terms
+    // are zeros, to the bit): a coast in vacuum needs no trig.
+    let (sg, cg) = if l == 0.0 && d == 0.0 && th == 0.0 {
+        (0.0, 1.0)
+    } else {
+        f.air_flight_path_angle_rad.sin_cos()
+    };
+    // Without thrust its direction does not matter; along the air path it is the air path's.
+    let (st, ct) = if th == 0.0 || f.pitch_rad == f.air_flight_path_angle_rad {
+        (sg, cg)
+    } else {
+        f.pitch_rad.sin_cos()
+    };
+    let (g_up, g_north) = f.gravity;
+    // Lift and drag in (radial, horizontal): L(cos g, -sin g), D(-sin g, -cos g) on the air-relative path.
+    let a_r = (l * cg - d * sg + th * st) / m + g_up;
+    let a_h = (-l * sg - d * cg + th * ct) / m + g_north * f.geometry.cos_az;
+    if let Some(radius) = flat_radius {
+        return State {
+            vr_m_s: a_r,
+            vv_m_s: a_h,
+            r_m: x.vr_m_s,
+            nu_rad: x.vv_m_s / radius,
+            mass_kg: -f.mass_flow_kg_s,
+        };
+    }
+    // dVr = Vv^2/r - mu/r^2 + ..., dVv = -Vr Vv / r + ... (docs/physics.md §1).
+    State {
+        vr_m_s: x.vv_m_s * x.vv_m_s / x.r_m + a_r,
+        vv_m_s: -x.vr_m_s * x.vv_m_s / x.r_m + a_h,
+        r_m: x.vr_m_s,
+        nu_rad: x.vv_m_s / x.r_m,
+        mass_kg: -f.mass_flow_kg_s,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// dX/dt with every term written out, trig included (the oracle of the shortcuts).
+    fn derivative_in_full(x: &State, f: &Forces) -> State {
         let (l, d, th, m) = (f.lift_n, f.drag_n, f.thrust_n, x.mass_kg);
         let (sg, cg) = f.air_flight_path_angle_rad.sin_cos();
-        // Without thrust its direction does not matter; along the air path it is the air path's.
-        let (st, ct) = if th == 0.0 || f.pitch_rad == f.air_flight_path_angle_rad {
-            (sg, cg)
-        } else {
-            f.pitch_rad.sin_cos()
-        };
-        let (g_up, g_north) = f.gravity;
-        // Lift and drag in (radial, horizontal): L(cos g, -sin g), D(-sin g, -cos g) on the air-relative path.
-        let a_r = (l * cg - d * sg + th * st) / m + g_up;
-        let a_h = (-l * sg - d * cg + th * ct) / m + g_north * f.geometry.cos_az;
-        if self.env.earth.is_flat() {
-            let radius = self.env.earth.reference_radius();
-            return State {
-                vr_m_s: a_r,
-                vv_m_s: a_h,
-                r_m: x.vr_m_s,
-                nu_rad: x.vv_m_s / radius,
-                mass_kg: -f.mass_flow_kg_s,
-            };
-        }
-        // dVr = Vv^2/r - mu/r^2 + ..., dVv = -Vr Vv / r + ... (docs/physics.md §1).
+        let (st, ct) = f.pitch_rad.sin_cos();
+        let a_r = (l * cg - d * sg + th * st) / m + f.gravity.0;
+        let a_h = (-l * sg - d * cg + th * ct) / m + f.gravity.1 * f.geometry.cos_az;
         State {
             vr_m_s: x.vv_m_s * x.vv_m_s / x.r_m + a_r,
             vv_m_s: -x.vr_m_s * x.vv_m_s / x.r_m + a_h,
@@ -578,11 +609,45 @@ impl Segment<'_> {
             mass_kg: -f.mass_flow_kg_s,
         }
     }
-}
 
-#[cfg(test)]
-mod tests {
-    use super::*;
+    #[test]
+    fn a_coast_in_vacuum_and_a_thrust_without_aero_skip_only_zero_terms() {
+        let x = State {
+            vr_m_s: 312.5,
+            vv_m_s: 7012.25,
+            r_m: 6.9e6,
+            nu_rad: 0.4,
+            mass_kg: 1234.5,
+        };
+        for fpa in [-2.9, -0.3, 0.0, 0.05, 1.7, 3.1] {
+            for (thrust_n, drag_n, lift_n) in
+                [(0.0, 0.0, 0.0), (0.0, 310.0, -45.0), (2.0e4, 0.0, 0.0)]
+            {
+                let f = Forces {
+                    air_flight_path_angle_rad: fpa,
+                    pitch_rad: fpa + 0.2,
+                    alpha_rad: 0.2,
+                    thrust_n,
+                    drag_n,
+                    lift_n,
+                    mass_flow_kg_s: thrust_n / 3000.0,
+                    gravity: (-8.37, 0.0021),
+                    geometry: Geometry {
+                        cos_az: 0.6,
+                        ..Geometry::default()
+                    },
+                    ..Forces::default()
+                };
+                let (a, b) = (derivative(&x, &f, None), derivative_in_full(&x, &f));
+                for k in 0..State::DIM {
+                    assert_eq!(a.component(k), b.component(k), "fpa {fpa}, {thrust_n} N");
+                }
+                // Axial load: thrust - D cos(alpha) + L sin(alpha), in g.
+                let axial = thrust_n - drag_n * 0.2_f64.cos() + lift_n * 0.2_f64.sin();
+                assert_eq!(f.axial_accel_g(x.mass_kg), axial / (x.mass_kg * G0));
+            }
+        }
+    }
 
     fn frame(lat0: f64, az0: f64) -> Frame {
         Frame::new(&Plane { lat0, az0 }, false)
