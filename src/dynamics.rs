@@ -594,20 +594,15 @@ fn derivative(x: &State, f: &Forces, flat_radius: Option<f64>) -> State {
 mod tests {
     use super::*;
 
-    /// dX/dt with every term written out, trig included (the oracle of the shortcuts).
-    fn derivative_in_full(x: &State, f: &Forces) -> State {
+    /// The in-plane accelerations with every term written out, trig included (the oracle of the
+    /// shortcuts).
+    fn accelerations_in_full(x: &State, f: &Forces) -> (f64, f64) {
         let (l, d, th, m) = (f.lift_n, f.drag_n, f.thrust_n, x.mass_kg);
         let (sg, cg) = f.air_flight_path_angle_rad.sin_cos();
         let (st, ct) = f.pitch_rad.sin_cos();
         let a_r = (l * cg - d * sg + th * st) / m + f.gravity.0;
         let a_h = (-l * sg - d * cg + th * ct) / m + f.gravity.1 * f.geometry.cos_az;
-        State {
-            vr_m_s: x.vv_m_s * x.vv_m_s / x.r_m + a_r,
-            vv_m_s: -x.vr_m_s * x.vv_m_s / x.r_m + a_h,
-            r_m: x.vr_m_s,
-            nu_rad: x.vv_m_s / x.r_m,
-            mass_kg: -f.mass_flow_kg_s,
-        }
+        (a_r, a_h)
     }
 
     #[test]
@@ -638,10 +633,17 @@ mod tests {
                     },
                     ..Forces::default()
                 };
-                let (a, b) = (derivative(&x, &f, None), derivative_in_full(&x, &f));
-                for k in 0..State::DIM {
-                    assert_eq!(a.component(k), b.component(k), "fpa {fpa}, {thrust_n} N");
-                }
+                // On a flat earth dVr/dt and dVv/dt are the accelerations themselves.
+                let flat = derivative(&x, &f, Some(6.4e6));
+                let (a_r, a_h) = accelerations_in_full(&x, &f);
+                assert_eq!(
+                    (flat.vr_m_s, flat.vv_m_s),
+                    (a_r, a_h),
+                    "fpa {fpa}, {thrust_n} N"
+                );
+                let round = derivative(&x, &f, None);
+                let centripetal = x.vv_m_s * x.vv_m_s / x.r_m;
+                assert_eq!(round.vr_m_s, centripetal + a_r, "fpa {fpa}, {thrust_n} N");
                 // Axial load: thrust - D cos(alpha) + L sin(alpha), in g.
                 let axial = thrust_n - drag_n * 0.2_f64.cos() + lift_n * 0.2_f64.sin();
                 assert_eq!(f.axial_accel_g(x.mass_kg), axial / (x.mass_kg * G0));

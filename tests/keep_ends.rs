@@ -3,39 +3,16 @@
 //! limits fly so, writing a few records instead of one a step. Such a flight must be the full
 //! flight in everything it keeps, to the bit, and give the optimizer the same values.
 
-use ascent::integrators::Vector;
 use ascent::mission::{self, Flight, Keep, Mission};
 use ascent::optimizer::shooting::Shooting;
 use ascent::problem;
-use common::{shipped, vertical_launch};
+use common::{assert_same_outcome, assert_same_record, bits, shipped, vertical_launch};
 
 mod common;
 
-fn bits(v: &[f64]) -> Vec<u64> {
-    v.iter().map(|x| x.to_bits()).collect()
-}
-
 /// `ends` is `all` with only the first and the last record of each phase kept.
 fn assert_ends_of(ends: &Flight, all: &Flight, what: &str) {
-    assert_eq!(ends.status, all.status, "{what}");
-    assert_eq!(ends.reason, all.reason, "{what}");
-    assert_eq!(ends.events, all.events, "{what}");
-    assert_eq!(ends.peaks, all.peaks, "{what}");
-    assert_eq!(
-        ends.propellant_used_kg.to_bits(),
-        all.propellant_used_kg.to_bits(),
-        "{what}"
-    );
-    assert_eq!(
-        bits(&ends.phase_start_delta_v_m_s),
-        bits(&all.phase_start_delta_v_m_s),
-        "{what}"
-    );
-    assert_eq!(
-        ends.step_error.to_bits(),
-        all.step_error.to_bits(),
-        "{what}"
-    );
+    assert_same_outcome(ends, all, what);
     let r = &all.records;
     let kept: Vec<usize> = (0..r.len())
         .filter(|&i| {
@@ -47,19 +24,10 @@ fn assert_ends_of(ends: &Flight, all: &Flight, what: &str) {
     assert_eq!(ends.records.len(), kept.len(), "{what}");
     assert_eq!(ends.downrange_m.len(), kept.len(), "{what}");
     for (k, &i) in kept.iter().enumerate() {
-        let (a, b) = (&ends.records[k], &r[i]);
-        assert_eq!(a.phase, b.phase, "{what}");
-        assert_eq!(a.point.t.to_bits(), b.point.t.to_bits(), "{what}");
-        for c in 0..5 {
-            let (xa, xb) = (a.point.x.component(c), b.point.x.component(c));
-            assert_eq!(xa.to_bits(), xb.to_bits(), "{what} at t = {}", b.point.t);
-        }
-        assert_eq!(
-            ends.downrange_m[k].to_bits(),
-            all.downrange_m[i].to_bits(),
-            "{what} at t = {}",
-            b.point.t
-        );
+        assert_same_record(&ends.records[k], &r[i], what);
+        let t = r[i].point.t;
+        let (a, b) = (ends.downrange_m[k], all.downrange_m[i]);
+        assert_eq!(a.to_bits(), b.to_bits(), "{what} at t = {t}");
     }
 }
 

@@ -3,44 +3,22 @@
 //! optimum's output flight without flying it again. That flight must be the one the file's own
 //! sampling flies, to the bit, in everything written from it.
 
-use ascent::integrators::Vector;
 use ascent::mission::{self, Flight};
 use ascent::output;
 use ascent::problem;
-use common::{problems_dir, shipped, vertical_launch};
+use common::{
+    assert_same_outcome, assert_same_record, bits, problems_dir, shipped, vertical_launch,
+};
 
 mod common;
 
-fn bits(v: &[f64]) -> Vec<u64> {
-    v.iter().map(|x| x.to_bits()).collect()
-}
-
 fn assert_same_flight(a: &Flight, b: &Flight, what: &str) {
-    assert_eq!(a.status, b.status, "{what}");
-    assert_eq!(a.reason, b.reason, "{what}");
-    assert_eq!(a.events, b.events, "{what}");
+    assert_same_outcome(a, b, what);
     assert_eq!(a.records.len(), b.records.len(), "{what}");
     for (ra, rb) in a.records.iter().zip(&b.records) {
-        assert_eq!(ra.phase, rb.phase, "{what}");
-        assert_eq!(ra.point.t.to_bits(), rb.point.t.to_bits(), "{what}");
-        for k in 0..5 {
-            let (xa, xb) = (ra.point.x.component(k), rb.point.x.component(k));
-            assert_eq!(xa.to_bits(), xb.to_bits(), "{what} at t = {}", ra.point.t);
-        }
+        assert_same_record(ra, rb, what);
     }
     assert_eq!(bits(&a.downrange_m), bits(&b.downrange_m), "{what}");
-    assert_eq!(a.peaks, b.peaks, "{what}");
-    assert_eq!(
-        a.propellant_used_kg.to_bits(),
-        b.propellant_used_kg.to_bits(),
-        "{what}"
-    );
-    assert_eq!(
-        bits(&a.phase_start_delta_v_m_s),
-        bits(&b.phase_start_delta_v_m_s),
-        "{what}"
-    );
-    assert_eq!(a.step_error.to_bits(), b.step_error.to_bits(), "{what}");
     assert_eq!(a.tapered, b.tapered, "{what}");
 }
 

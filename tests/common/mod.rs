@@ -1,5 +1,10 @@
-//! What several test files share: the shipped problems, and a one-stage vertical launch.
+//! What several test files share: the shipped problems, a one-stage vertical launch, and the
+//! comparisons of flights to the bit.
+// Each test file uses some of it.
+#![allow(dead_code)]
 
+use ascent::integrators::Vector;
+use ascent::mission::{Flight, Record};
 use ascent::problem::{self, Problem};
 use std::path::{Path, PathBuf};
 
@@ -36,4 +41,38 @@ pub fn vertical_launch(name: &str, propellant_kg: f64, thrust_n: f64, tail: &str
         start = {{ time_s = 0.0 }}\nignite = [\"s1\"]\nsteering = {{ law = \"vertical\" }}\n\
         [[phases]]\nname = \"end\"\nstart = {{ time_s = 100.0 }}\nterminate = true\n{tail}"
     )
+}
+
+pub fn bits(v: &[f64]) -> Vec<u64> {
+    v.iter().map(|x| x.to_bits()).collect()
+}
+
+/// The same record to the bit: phase, time and state.
+pub fn assert_same_record(a: &Record, b: &Record, what: &str) {
+    assert_eq!(a.phase, b.phase, "{what}");
+    assert_eq!(a.point.t.to_bits(), b.point.t.to_bits(), "{what}");
+    for k in 0..5 {
+        let (xa, xb) = (a.point.x.component(k), b.point.x.component(k));
+        assert_eq!(xa.to_bits(), xb.to_bits(), "{what} at t = {}", a.point.t);
+    }
+}
+
+/// The same flight to the bit in all but its records and downrange: how it ended, its events,
+/// peaks, propellant, delta-v at each phase start and step error.
+pub fn assert_same_outcome(a: &Flight, b: &Flight, what: &str) {
+    assert_eq!(a.status, b.status, "{what}");
+    assert_eq!(a.reason, b.reason, "{what}");
+    assert_eq!(a.events, b.events, "{what}");
+    assert_eq!(a.peaks, b.peaks, "{what}");
+    assert_eq!(
+        a.propellant_used_kg.to_bits(),
+        b.propellant_used_kg.to_bits(),
+        "{what}"
+    );
+    assert_eq!(
+        bits(&a.phase_start_delta_v_m_s),
+        bits(&b.phase_start_delta_v_m_s),
+        "{what}"
+    );
+    assert_eq!(a.step_error.to_bits(), b.step_error.to_bits(), "{what}");
 }
