@@ -7,8 +7,8 @@ use std::process::Command;
 
 /// `ascent optimize <problem>` on `threads` threads: its folder's files but the run's own
 /// timings, which `summary.json` and `report.html` carry; and where the optimum's flight for
-/// output came from: "ahead" (flown beside the derivatives there), "nominal" (recorded with its
-/// nominal) or "after".
+/// output came from: "ahead" (flown by a spare thread, beside the derivatives there or beside the
+/// last QP), "nominal" (recorded with its nominal) or "after".
 fn optimized(problem: &str, threads: usize, out: &Path) -> (Vec<(String, Vec<u8>)>, &'static str) {
     let file = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("problems")
@@ -95,8 +95,13 @@ fn same_bytes_on_one_two_and_three_threads(problem: &str) -> (&'static str, &'st
 
 #[test]
 fn a_dormand_prince_optimization_writes_the_same_bytes_on_one_two_and_three_threads() {
-    // Every perturbation flown on the reference's steps, from launch or resumed.
-    same_bytes_on_one_two_and_three_threads("minotaur_v_mto_dp.toml");
+    // Every perturbation flown on the reference's steps, from launch or resumed. Its last
+    // iterate passes the KKT test with the multipliers before its QP: the output flight is
+    // flown beside that QP.
+    assert_eq!(
+        same_bytes_on_one_two_and_three_threads("minotaur_v_mto_dp.toml"),
+        ("after", "ahead")
+    );
 }
 
 #[test]
@@ -112,7 +117,8 @@ fn an_optimum_flown_for_output_ahead_writes_the_same_bytes_as_one_flown_after() 
 #[test]
 fn a_fixed_step_optimization_writes_the_same_bytes_on_one_two_and_three_threads() {
     // Second-order corrections and backtracked steps, flown ahead on spare threads; 15
-    // iterations, past the nominals that sample for output, so the output flight is flown.
+    // iterations, past the nominals that sample for output, so the output flight is flown (its
+    // last iterate passes the KKT test only with its own QP's multipliers: flown after).
     assert_eq!(
         same_bytes_on_one_two_and_three_threads("two_stage_parking_orbit.toml"),
         ("after", "after")

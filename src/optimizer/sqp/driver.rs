@@ -330,6 +330,12 @@ impl Sqp {
         MULTIPLIER_LIMIT * g.max(1.0)
     }
 
+    /// Whether `cur` passes the KKT test with the multipliers of the QP before it, on more than
+    /// one thread: it will likely pass it with those of its own.
+    fn likely_last(&self, cur: &Iterate) -> bool {
+        rayon::current_num_threads() > 1 && self.kkt_passes(cur.eval.max_violation())
+    }
+
     /// The KKT test: stationarity, feasibility and complementarity, with
     /// multipliers below [`MULTIPLIER_LIMIT`].
     fn kkt_passes(&self, viol: f64) -> bool {
@@ -574,7 +580,14 @@ impl<P: Nlp> Solver<P, SqpState> for Sqp {
         })?;
         let iteration = state.get_iter();
         let start = Instant::now();
-        let subproblem = self.subproblem(&cur);
+        let subproblem = match problem.problem.as_ref() {
+            // Where the QP's multipliers will likely pass the KKT test here, a spare thread
+            // meanwhile does the work the caller does at the run's last point.
+            Some(p) if self.likely_last(&cur) && p.last_point_cost().is_some() => {
+                rayon::join(|| self.subproblem(&cur), || p.prepare_last_point(&cur.x)).0
+            }
+            _ => self.subproblem(&cur),
+        };
         let (qp, elastic) = match Timing::add(&mut self.timing.qp_s, start, subproblem) {
             Ok(s) => s,
             Err(reason) => {

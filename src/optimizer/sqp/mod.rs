@@ -273,7 +273,8 @@ pub struct Timing {
     pub evaluations_s: f64,
     /// The finite-difference evaluations not already flown beside a trial.
     pub derivatives_s: f64,
-    /// The QP subproblems, second-order corrections included.
+    /// The QP subproblems, second-order corrections included, with what a spare thread did
+    /// beside one (the work at the run's last point, where it likely was that point).
     pub qp_s: f64,
 }
 
