@@ -3,9 +3,9 @@
 //! set of plots and their summaries tabulated with each run's difference from the first, in
 //! `report.html` and `compare.json`.
 
+use crate::markup::escape;
 use crate::output::{read_inside, write_atomic, write_json, OutputError};
 use crate::plots::{self, Track, TRACK_COLUMNS};
-use crate::report::escape;
 use serde::Serialize;
 use serde_json::Value;
 use std::fmt::Write;

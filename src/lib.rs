@@ -13,6 +13,7 @@ pub mod earth;
 pub mod integrators;
 pub mod interp;
 pub mod launch;
+pub mod markup;
 pub mod mission;
 pub mod optimizer;
 pub mod orbit;

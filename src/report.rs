@@ -1,6 +1,7 @@
 //! A human-readable report of one run: one self-contained `report.html` (inline CSS and
 //! SVG, nothing fetched from elsewhere) next to the plots as separate `.svg` files.
 
+use crate::markup::escape;
 use crate::output::{write_atomic, OutputError, Summary};
 use serde_json::Value;
 use std::fmt::Write;
@@ -14,22 +15,6 @@ th{background:#eee}tr.active td{background:#fde8e8;font-weight:bold}\
 .ok{color:#176417}.bad{color:#a01818}\
 figure{margin:1em 0}svg{max-width:100%;height:auto}figcaption{color:#555;font-size:90%}\
 .pair{display:flex;flex-wrap:wrap;gap:1em}.pair figure{flex:1 1 440px;margin:0.5em 0}";
-
-/// Text made safe to put into HTML content or a quoted attribute.
-pub fn escape(s: &str) -> String {
-    let mut out = String::with_capacity(s.len());
-    for c in s.chars() {
-        match c {
-            '&' => out.push_str("&amp;"),
-            '<' => out.push_str("&lt;"),
-            '>' => out.push_str("&gt;"),
-            '"' => out.push_str("&quot;"),
-            '\'' => out.push_str("&#39;"),
-            c => out.push(c),
-        }
-    }
-    out
-}
 
 /// A number with `decimals` decimals, "n/a" when not finite.
 fn fixed(v: f64, decimals: usize) -> String {

@@ -156,7 +156,7 @@ fn overlays_carry_every_run_and_the_table_their_differences() {
         !report.contains("<b>\"heavy\"</b>"),
         "names escaped in the page"
     );
-    assert!(report.contains(&ascent::report::escape(NAME_A)));
+    assert!(report.contains(&ascent::markup::escape(NAME_A)));
     let cmp = json(&out.join("compare.json"));
     let rows = cmp["rows"].as_array().unwrap();
     let mut numbers = 0;

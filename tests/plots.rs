@@ -837,7 +837,11 @@ fn report_is_one_self_contained_page() {
     assert!(html.contains("V2 &lt;test&gt; &amp; &quot;quotes&quot;"));
     assert!(!html.contains("<test>"), "description escaped");
     for e in &flight.events {
-        assert!(html.contains(&report::escape(&e.name)), "event {}", e.name);
+        assert!(
+            html.contains(&ascent::markup::escape(&e.name)),
+            "event {}",
+            e.name
+        );
     }
     assert!(html.contains(&summary.status));
     // Nothing fetched from elsewhere.

@@ -2,7 +2,7 @@
 
 use super::overlay::OVERLAY_DIR;
 use super::{BatchSummary, Row};
-use ascent::report::escape;
+use ascent::markup::escape;
 use std::collections::{HashMap, HashSet};
 use std::path::Path;
 

@@ -5,7 +5,7 @@
 //! leader joins a moved label to its line), the others take the first free place of a list.
 
 use super::{EVENT_STROKE, LIMIT_STROKE};
-use crate::report::escape;
+use crate::markup::escape;
 use std::fmt::Write;
 
 /// Size of every chart (px).
