@@ -294,12 +294,14 @@ impl<'m> Runner<'m> {
         self.taken = from.records;
         self.flight.events = nominal.events[..from.events].to_vec();
         self.flight.peaks = from.peaks;
-        self.flight.tapered = nominal
-            .tapered
-            .iter()
-            .copied()
-            .filter(|&(i, _)| i < from.records)
-            .collect();
+        if self.keep == Keep::All {
+            self.flight.tapered = nominal
+                .tapered
+                .iter()
+                .copied()
+                .filter(|&(i, _)| i < from.records)
+                .collect();
+        }
         let started = from.phase + usize::from(from.kink);
         self.flight.phase_start_delta_v_m_s = nominal.phase_start_delta_v_m_s[..started].to_vec();
     }

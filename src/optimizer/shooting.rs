@@ -591,7 +591,7 @@ impl Shooting {
         x: &[f64],
         base: &[f64],
     ) -> Result<(f64, Vec<f64>, Vec<f64>), ShootingError> {
-        // Without path limits the values read only each phase's first record and the last.
+        // Without path limits the values read only the first and the last record of a phase.
         let keep = if self.path.is_empty() {
             Keep::Ends
         } else {
