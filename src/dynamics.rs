@@ -6,7 +6,7 @@ use std::cell::RefCell;
 use std::sync::OnceLock;
 
 use crate::atmosphere::{AirState, Atmosphere};
-use crate::earth::{Earth, G0};
+use crate::earth::{Earth, Shape, G0};
 use crate::integrators::{System, Vector};
 use crate::interp::{Hint, Table1};
 use crate::orbit;
@@ -197,6 +197,16 @@ impl Environment {
         Frame::new(&self.plane, self.earth.is_flat())
     }
 
+    /// Whether the equations of motion read the latitude and azimuth along the plane: the
+    /// surface radius of an oblate earth, the air of a turning one, J2's gravity, the wind.
+    pub fn geometry_in_eom(&self) -> bool {
+        let e = &self.earth;
+        !matches!(e.shape, Shape::Spherical { .. })
+            || e.rotation_rad_s != 0.0
+            || e.j2 != 0.0
+            || self.wind.is_some()
+    }
+
     pub fn altitude(&self, r: f64, geo: &Geometry) -> f64 {
         r - self.earth.surface_radius_from_sin(geo.sin_lat)
     }
@@ -251,6 +261,9 @@ pub struct Segment<'a> {
     /// Time the steering law was engaged.
     pub steering_start_s: f64,
     frame: Frame,
+    /// Whether the equations of motion read the plane's geometry at the vehicle (latitude and
+    /// azimuth): on an oblate, turning or J2 earth, or in wind.
+    geometry_in_eom: bool,
     hints: Hints,
     /// The last (t, x) evaluated and its forces: an integrator step's end state is also the next
     /// step's first stage, the event functions' and the output's point.
@@ -373,6 +386,7 @@ impl<'a> Segment<'a> {
             steering,
             steering_start_s,
             frame: env.frame(),
+            geometry_in_eom: env.geometry_in_eom(),
             hints: Hints::default(),
             last: RefCell::default(),
         }
@@ -407,14 +421,26 @@ impl<'a> Segment<'a> {
         &self.frame
     }
 
-    /// Forces at (t, x); a repeated (t, x) returns the remembered result.
+    /// Forces at (t, x), with the geometry at the vehicle; a repeated (t, x) returns the
+    /// remembered result.
     pub fn forces(&self, t: f64, x: &State) -> Forces {
-        self.with_forces(t, x, |f| *f)
+        let mut f = self.with_forces(t, x, |f| *f);
+        if !self.geometry_in_eom {
+            f.geometry = self.frame.geometry(x.nu_rad);
+        }
+        f
     }
 
-    /// `use_forces` applied to the forces at (t, x), remembered or evaluated.
+    /// `use_forces` applied to the forces at (t, x), remembered or evaluated. Where the equations
+    /// of motion do not read it, their geometry is the launch point's ([`Segment::forces`] and
+    /// [`Segment::point`] have the vehicle's).
     #[inline]
-    pub fn with_forces<R>(&self, t: f64, x: &State, use_forces: impl FnOnce(&Forces) -> R) -> R {
+    pub(crate) fn with_forces<R>(
+        &self,
+        t: f64,
+        x: &State,
+        use_forces: impl FnOnce(&Forces) -> R,
+    ) -> R {
         let mut last = self.last.borrow_mut();
         if !(last.valid && last.t.to_bits() == t.to_bits() && same_state(&last.x, x)) {
             self.evaluate(t, x, &mut last.f);
@@ -464,7 +490,12 @@ impl<'a> Segment<'a> {
     /// The forces at (t, x), written to `out`.
     fn evaluate(&self, t: f64, x: &State, out: &mut Forces) {
         let env = self.env;
-        let geometry = self.frame.geometry(x.nu_rad);
+        // Unread, it is not computed: a sine and cosine a call on a coast in vacuum.
+        let geometry = if self.geometry_in_eom {
+            self.frame.geometry(x.nu_rad)
+        } else {
+            self.frame.launch
+        };
         let altitude_m = env.altitude(x.r_m, &geometry);
         let air = self.air(altitude_m);
         let (ar, ah, ao) = env.air_velocity(x, &geometry, altitude_m);
@@ -649,6 +680,60 @@ mod tests {
                 assert_eq!(f.axial_accel_g(x.mass_kg), axial / (x.mass_kg * G0));
             }
         }
+    }
+
+    #[test]
+    fn a_segment_that_skips_the_geometry_gives_the_bits_it_gives_with_it() {
+        // A sphere that does not turn, without J2 or wind: the equations of motion do not read
+        // the latitude and azimuth and skip them, and give what they give with them, to the bit
+        // (a coast, whose horizontal acceleration is zeros plus 0 * cos Az); forces and points
+        // carry the vehicle's geometry.
+        let mut env = Environment {
+            earth: Earth {
+                shape: Shape::Spherical { radius_m: 6.378e6 },
+                mu_m3_s2: 3.986e14,
+                rotation_rad_s: 0.0,
+                j2: 0.0,
+            },
+            atmosphere: Atmosphere::Vacuum,
+            wind: None,
+            plane: Plane {
+                lat0: 0.5,
+                az0: 1.1,
+            },
+        };
+        assert!(!env.geometry_in_eom());
+        let steering = Steering::Vertical;
+        let seg = Segment::new(&env, None, Vec::new(), &steering, 0.0);
+        for (nu, vr) in [(0.0, 0.0), (0.7, 312.5), (2.0, -40.0), (4.0, 0.0)] {
+            let x = State {
+                vr_m_s: vr,
+                vv_m_s: 7012.25,
+                r_m: 6.9e6,
+                nu_rad: nu,
+                mass_kg: 1234.5,
+            };
+            let f = seg.forces(10.0, &x);
+            assert_eq!(f.geometry, seg.frame().geometry(nu));
+            assert_eq!(seg.point(10.0, &x).f.geometry, f.geometry);
+            let (skipped, read) = (seg.rhs(10.0, &x), derivative(&x, &f, None));
+            for k in 0..State::DIM {
+                let (a, b) = (skipped.component(k), read.component(k));
+                assert_eq!(a.to_bits(), b.to_bits(), "nu {nu}, component {k}");
+            }
+        }
+        // Anything that reads them keeps them.
+        env.earth.j2 = 1.08e-3;
+        assert!(env.geometry_in_eom());
+        env.earth.j2 = 0.0;
+        env.earth.rotation_rad_s = 7.29e-5;
+        assert!(env.geometry_in_eom());
+        env.earth.rotation_rad_s = 0.0;
+        env.earth.shape = Shape::Oblate {
+            equatorial_radius_m: 6.378e6,
+            polar_radius_m: 6.357e6,
+        };
+        assert!(env.geometry_in_eom());
     }
 
     fn frame(lat0: f64, az0: f64) -> Frame {
