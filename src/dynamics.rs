@@ -490,7 +490,8 @@ impl<'a> Segment<'a> {
     /// The forces at (t, x), written to `out`.
     fn evaluate(&self, t: f64, x: &State, out: &mut Forces) {
         let env = self.env;
-        // Unread, it is not computed: a sine and cosine a call on a coast in vacuum.
+        // Where nothing here reads it (`geometry_in_eom`), it is not computed: a sine and cosine
+        // a call.
         let geometry = if self.geometry_in_eom {
             self.frame.geometry(x.nu_rad)
         } else {
