@@ -264,6 +264,9 @@ pub struct Segment<'a> {
     /// Whether the equations of motion read the plane's geometry at the vehicle (latitude and
     /// azimuth): on an oblate, turning or J2 earth, or in wind.
     geometry_in_eom: bool,
+    /// Whether its points carry the vehicle's geometry where the equations of motion do not
+    /// read it ([`Segment::for_values`]).
+    point_geometry: bool,
     hints: Hints,
     /// The last (t, x) evaluated and its forces: an integrator step's end state is also the next
     /// step's first stage, the event functions' and the output's point.
@@ -387,6 +390,7 @@ impl<'a> Segment<'a> {
             steering_start_s,
             frame: env.frame(),
             geometry_in_eom: env.geometry_in_eom(),
+            point_geometry: true,
             hints: Hints::default(),
             last: RefCell::default(),
         }
@@ -551,12 +555,35 @@ impl<'a> Segment<'a> {
         };
     }
 
+    /// The segment of a flight flown only for values of its points' state and forces (no
+    /// latitude or azimuth): its points carry the geometry the equations of motion have
+    /// ([`Segment::eom_point`]).
+    pub(crate) fn for_values(mut self) -> Self {
+        self.point_geometry = false;
+        self
+    }
+
     /// Every derived quantity at (t, x).
     pub fn point(&self, t: f64, x: &State) -> Point {
+        if self.point_geometry {
+            self.point_with(t, x, self.forces(t, x))
+        } else {
+            self.eom_point(t, x)
+        }
+    }
+
+    /// [`Segment::point`] with the forces as the equations of motion have them: where they do
+    /// not read the vehicle's latitude and azimuth, the launch point's (for what reads only the
+    /// state and the forces, as orbit elements and the optimizer's values do).
+    pub(crate) fn eom_point(&self, t: f64, x: &State) -> Point {
+        self.point_with(t, x, self.with_forces(t, x, |f| *f))
+    }
+
+    fn point_with(&self, t: f64, x: &State, f: Forces) -> Point {
         Point {
             t,
             x: *x,
-            f: self.forces(t, x),
+            f,
             mu_m3_s2: self.env.earth.mu_m3_s2,
             orbit: OnceLock::new(),
         }

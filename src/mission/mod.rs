@@ -129,7 +129,8 @@ pub enum Keep {
     All,
     /// The first and the last of each phase: all a design's final and phase-start values read
     /// (a flight flown only for them writes a few records instead of one a step). No path-grid
-    /// weights ([`Flight::tapered`]) are kept.
+    /// weights ([`Flight::tapered`]) are kept, and where the equations of motion do not read the
+    /// vehicle's latitude and azimuth its records carry the launch point's.
     Ends,
 }
 

@@ -233,7 +233,7 @@ impl<'m> Runner<'m> {
     }
 
     pub(super) fn segment(&self) -> Segment<'_> {
-        segment(self.m, &self.s)
+        segment(self.m, &self.s, self.keep)
     }
 
     pub(super) fn record(&mut self, p: Point) {
@@ -814,7 +814,7 @@ impl<'m> Runner<'m> {
         let first_step = self.s.first_step_s.take();
         let mut rows = std::mem::take(&mut self.rows);
         // (After a hold on the pad, the segment's engines are timed from the lift-off.)
-        let seg = segment(m, &self.s);
+        let seg = segment(m, &self.s, self.keep);
         let surface = m.env.earth.reference_radius();
         let impact =
             |t: f64, x: &State| seg.with_forces(t, x, |f| f.altitude_m) - m.impact_altitude_m;
@@ -829,7 +829,8 @@ impl<'m> Runner<'m> {
             move |t: f64, x: &State| match seg_ref.with_forces(t, x, |f| q.local_value(t, x, f)) {
                 Some(value) => value - v,
                 None => {
-                    let p = seg_ref.point(t, x);
+                    // An orbit element: of the state alone.
+                    let p = seg_ref.eom_point(t, x);
                     let d = q.value(&p, surface) - v;
                     match q.wrap_range(&p, mu) {
                         Some(range) => crate::quantity::wrap_half(d, range),
@@ -1098,8 +1099,8 @@ enum SegmentEnd {
 }
 
 /// The segment flown from state `s` of mission `m`: its burning engines, aerodynamics and
-/// steering.
-fn segment<'a>(m: &'a Mission, s: &'a RunState) -> Segment<'a> {
+/// steering; a flight keeping its ends is flown only for its values.
+fn segment<'a>(m: &'a Mission, s: &'a RunState, keep: Keep) -> Segment<'a> {
     let engines = m
         .vehicle
         .stages
@@ -1117,7 +1118,11 @@ fn segment<'a>(m: &'a Mission, s: &'a RunState) -> Segment<'a> {
         AeroChoice::Off => None,
         AeroChoice::Model(i) => Some(&m.aero[i]),
     };
-    Segment::new(&m.env, aero, engines, &s.steering, s.steering_start_s)
+    let seg = Segment::new(&m.env, aero, engines, &s.steering, s.steering_start_s);
+    match keep {
+        Keep::All => seg,
+        Keep::Ends => seg.for_values(),
+    }
 }
 
 /// Samples a segment at an interval: every `dt` from its start `t0` on a path grid, else at the
