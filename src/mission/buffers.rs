@@ -14,6 +14,10 @@ const SPARES: usize = 4;
 /// The largest buffer kept as a spare: a larger one (a flight of a million rows) is freed.
 const MAX_SPARE_BYTES: usize = 64 << 20;
 
+/// The fewest records a kept spare holds: a smaller one (a flight's that kept only its phases'
+/// ends, `Keep::Ends`) would be outgrown by any flight that took it.
+const MIN_SPARE_RECORDS: usize = 64;
+
 type Buffers = Mutex<Vec<(Vec<Record>, Vec<f64>)>>;
 
 static RECORDS: Buffers = Mutex::new(Vec::new());
@@ -84,6 +88,11 @@ fn keepable<T>(capacity: usize) -> bool {
     capacity.saturating_mul(std::mem::size_of::<T>()) <= MAX_SPARE_BYTES
 }
 
+/// Whether a record buffer of `capacity` is worth keeping and small enough to keep.
+fn keepable_records(capacity: usize) -> bool {
+    capacity >= MIN_SPARE_RECORDS && keepable::<Record>(capacity)
+}
+
 /// Keeps a segment's row buffer for a later flight.
 pub(super) fn give_points(mut points: Vec<Point>) {
     if keepable::<Point>(points.capacity()) {
@@ -104,7 +113,7 @@ pub fn recycle_sampled(flight: Flight) {
 
 fn recycle_into(spares: &Buffers, flight: Flight) {
     let (mut records, mut downrange) = (flight.records, flight.downrange_m);
-    if keepable::<Record>(records.capacity()) {
+    if keepable_records(records.capacity()) {
         records.clear();
         downrange.clear();
         give(spares, |(r, _)| r.capacity(), (records, downrange));
@@ -150,5 +159,15 @@ mod tests {
             MAX_SPARE_BYTES / std::mem::size_of::<Record>() + 1
         ));
         assert!(!keepable::<Point>(usize::MAX));
+    }
+
+    /// A record buffer below `MIN_SPARE_RECORDS` (one that kept only its phases' ends) is freed.
+    #[test]
+    fn a_record_buffer_too_small_to_be_worth_keeping_is_freed() {
+        assert!(!keepable_records(MIN_SPARE_RECORDS - 1));
+        assert!(keepable_records(MIN_SPARE_RECORDS));
+        assert!(!keepable_records(
+            MAX_SPARE_BYTES / std::mem::size_of::<Record>() + 1
+        ));
     }
 }

@@ -599,10 +599,7 @@ impl Shooting {
         };
         let flown = completed(self.flown(x, Some(base), keep)?)?;
         let values = self.values(x, flown.flight());
-        if keep == Keep::All {
-            // (A few records' buffers are not worth keeping: a flight would outgrow them.)
-            flown.recycle();
-        }
+        flown.recycle();
         values
     }
 
